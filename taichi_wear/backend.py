@@ -59,6 +59,11 @@ def init(arch: str = "cpu", threads: int | None = None, offline_cache: bool = Tr
     return arch
 
 
+def cpu_threads() -> int:
+    """Threads of Taichi's CPU pool: ``cpu_max_num_threads``, by default the CPU count."""
+    return (_state.get("key") or (None, None))[1] or os.cpu_count() or 1
+
+
 def ensure_init() -> None:
     """Initialise on the CPU with default settings unless already initialised."""
     if not _state:

@@ -142,7 +142,7 @@ def test_kernel_equals_numpy_reference():
     q, v = p.q.copy(), p.v.copy()
     dt = 1 / p.mesh_frequency_Hz[0] / 128
     for s in range(256):
-        q, v = ref.step(q, v, s * dt, dt)
+        q, v = ref.step(q, v, s * dt, dt, (s + 1) * dt)
     p.run(2, 1, steps_per_period=128)
     # same float64 arithmetic in another order, 256 steps through contact switches
     assert np.allclose(p.q, q, rtol=1e-9, atol=1e-9 * np.abs(q).max())

@@ -12,18 +12,18 @@ import time
 import numpy as np
 
 
-def flops_per_step(n_planets: int, mean_active_pairs: float) -> float:
-    """Floating-point operations of one RK4 step, counted from the kernel source
-    (add, multiply, divide, sqrt, compare-free; FMA = 2):
-    per mesh and stage 4 six-term dot products and the nominal-velocity adds (54), contact
-    position (4), 3 pair slots x (roll 2 + table index 3 + two lerps 8) (39), force and
-    generalised-force update (30) and per loaded pair (21); per planet bearing 32; central
-    bearings 36; input torque and accelerations 1 + ndof; RK4 stage updates 8 ndof per stage
-    and 4 ndof per step."""
+def flops_per_step(n_planets: int, slots: int) -> float:
+    """Floating-point operations of one RK4 step, counted from the kernel source (add,
+    multiply, divide, sqrt, floor, min/max; compares and selects not counted).  Every pair
+    slot is evaluated, in contact or not (the kernel is branch-free).
+    Per mesh and stage: deflection, its rate and the two sliding products (40), damping share
+    (2), generalised-force update (30), per slot stiffness sums (2) and load, damping and
+    friction (23); per planet bearing 35; central bearings 36; input torque 2; accelerations
+    ndof; RK4 stage updates 8 ndof per stage and 4 ndof per step; contact geometry twice per
+    step, per mesh 6 and per slot 15 (roll, table index, two interpolations)."""
     ndof = 3 * (n_planets + 3)
-    per_stage = (2 * n_planets * (54 + 4 + 39 + 30 + 21 * mean_active_pairs)
-                 + 32 * n_planets + 36 + 1 + ndof + 8 * ndof)
-    return 4 * per_stage + 4 * ndof
+    per_stage = 2 * n_planets * (72 + 25 * slots) + 35 * n_planets + 36 + 2 + 9 * ndof
+    return 4 * per_stage + 4 * ndof + 2 * 2 * n_planets * (6 + 15 * slots)
 
 
 def _problem(batch: int, precision: str = "f64", arch: str = "cpu"):
@@ -97,21 +97,19 @@ def compile_times() -> dict:
 
 def run_bench(batches=(1, 64, 1024, 8192), arch: str = "cpu", precision: str = "f64",
               with_compile: bool = True) -> dict:
-    from ..backend import init
+    from ..backend import cpu_threads, init
 
     init(arch)
     p = _problem(1)
     tab = p.tables
-    # mean number of loaded pairs = contact ratio of each mesh
-    eps = (tab.info[:, 1] - tab.info[:, 0]) / tab.info[:, 2]
-    flops = flops_per_step(p.model.n_planets, float(np.mean(eps)))
+    flops = flops_per_step(p.model.n_planets, int(tab.info[:, 3].max()))
     rows = []
     for B in batches:
         ti_rate = time_taichi(B, precision, arch)
         np_rate = time_numpy(B)
         rows.append({"batch": B, "taichi_sample_steps_per_s": ti_rate, "numpy_sample_steps_per_s": np_rate,
                      "speedup": ti_rate / np_rate, "taichi_GFLOP_per_s": ti_rate * flops / 1e9})
-    out = {"arch": arch, "precision": precision, "flops_per_step": flops, "threads": os.cpu_count(),
+    out = {"arch": arch, "precision": precision, "flops_per_step": flops, "threads": cpu_threads(),
            "results": rows}
     if with_compile and arch == "cpu":
         out["compile"] = compile_times()

@@ -2,9 +2,9 @@
 
 One thread per sample integrates the whole time interval (engineering notes: per-step
 launches would cost more than the arithmetic); the state lives in local vectors unrolled
-for the number of planets (a template argument, so each N compiles once).  The equations
-are those of :mod:`taichi_wear.dynamics.reference` (the NumPy batch version the tests hold
-this kernel to):
+for the number of planets and pair slots (template arguments, so each compiles once).  The
+equations are those of :mod:`taichi_wear.dynamics.reference` (the NumPy batch version the
+tests hold this kernel to):
 
     M qdd = f_ext - K_b q - C_b qd - sum_m F_m J_m + sum_m,i f_mi G_mi          (Eqs. 1-4)
 
@@ -12,6 +12,12 @@ with pair loads F_mi = max(0, k_mi(t) max(0, delta_m - e_mi) + c_m deltad_m k_mi
 (Eq. 20 with Eq. 16 damping shared in proportion to stiffness), friction
 f_mi = -mu F_mi tanh(v_slide / v0) along the common tangent (Sec. 2.1), v_slide = G_mi .
 (qd + qd_nominal), rho_mi(t) the nominal contact roll of pair slot i.
+
+What makes it fast on a CPU (each measured with ``taichi-wear bench``): the contact states
+are selects, not branches; the pair stiffness is looked up twice per step, not four times
+(``contacts``); products with the structural zeros of the mesh rows are left out at compile
+time; and the samples are spread over at least 512 iterations per thread, Taichi's smallest
+CPU block, so that a batch of 64 uses every core.
 """
 
 import functools
@@ -36,6 +42,17 @@ def n_channels(n_planets: int) -> int:
     return 6 * n_planets + 3
 
 
+def n_diag(n_planets: int, wear: bool, slots: int) -> int:
+    """Rows of the RHS diagnostics: mesh force, deflection, stiffness (2N each), friction and
+    damping power, and with ``wear`` roll, load and sliding speed of every pair slot."""
+    return 6 * n_planets + 2 + (6 * n_planets * slots if wear else 0)
+
+
+def n_record(n_planets: int, wear: bool, slots: int) -> int:
+    """Rows of one recorded instant: channels, 4 powers, pair contacts with ``wear``."""
+    return n_channels(n_planets) + 4 + (6 * n_planets * slots if wear else 0)
+
+
 def channel_names(n_planets: int) -> list[str]:
     N = range(n_planets)
     return ([f"force_sp_{n}_N" for n in N] + [f"force_rp_{n}_N" for n in N]
@@ -44,6 +61,12 @@ def channel_names(n_planets: int) -> list[str]:
             + [f"load_sharing_dynamic_{n}" for n in N] + [f"load_sharing_static_{n}" for n in N])
 
 
+# structure of the mesh rows over (central member x, y, u, planet x, y, u): the sliding rows
+# G0, G1 vanish at these entries whatever the geometry, and the nominal velocity is a rotation;
+# the products are skipped at compile time (0.0 * x cannot be folded under strict IEEE rules)
+G0_NZ = (0, 1, 3, 4, 5)
+G1_NZ = (2, 5)
+ROT = (2, 5)
 # geometry scalars of the mesh rows (see PlanetaryModel.mesh_rows)
 R_SA_SP, R_CA_SP, R_SA_RP, R_CA_RP, R_L_SP_RP, R_L_RP_RP, R_INV_RS, R_INV_RR, R_INV_RP = range(9)
 
@@ -84,14 +107,33 @@ def integrator(real_name: str = "f64"):
         return J, G0, G1
 
     @ti.func
-    def rhs(N: ti.template(), wear: ti.template(), b, q, v, t, pl, mcs, rg, minv, kb, cb, geo, minfo, xi0,
-            tab: ti.template(), cpsi, spsi, vnom):
-        """Accelerations and diagnostics; every argument but ``tab`` is a local copy."""
+    def contacts(N: ti.template(), S: ti.template(), b, t, roll_speed, minfo, xi0, tab: ti.template()):
+        """Nominal roll rho [m], stiffness k [N/m] (zero out of contact) and profile error e [m]
+        of the S pair slots of every mesh at time t [s], each [2N, S].  They depend on time
+        only, so one evaluation serves the two midpoint stages of a step and the end of a step
+        serves the start of the next (2 per step instead of 4)."""
+        rho = ti.Matrix.zero(real, 2 * N, S)
+        kk = ti.Matrix.zero(real, 2 * N, S)
+        ee = ti.Matrix.zero(real, 2 * N, S)
+        for m in ti.static(range(2 * N)):
+            mt = ti.static(0 if m < N else 1)
+            pitch = minfo[mt, M_PITCH]
+            pos = xi0[m] + roll_speed * t
+            pos = pos - ti.floor(pos * minfo[mt, M_INV_PITCH]) * pitch  # within one base pitch
+            for i in ti.static(range(S)):
+                rho[m, i] = minfo[mt, M_START] + pos + i * pitch  # slot i one pitch behind slot i - 1
+                if i < minfo[mt, M_SLOTS] and rho[m, i] <= minfo[mt, M_END]:
+                    kk[m, i], ee[m, i] = table(tab, b, mt, rho[m, i], minfo[mt, M_TAB0], minfo[mt, M_TABD])
+        return rho, kk, ee
+
+    @ti.func
+    def rhs(N: ti.template(), S: ti.template(), wear: ti.template(), q, v, rho, kk, ee, pl, mcs, rg, minv,
+            kb, cb, geo, vnom):
+        """Accelerations and diagnostics at the contacts (rho, kk, ee) of ``contacts``;
+        every argument is a local copy."""
         ndof = ti.static(3 * (N + 3))
         Q = ti.Vector.zero(real, ndof)
-        # diagnostics: mesh force, deflection, stiffness (2N each), friction and damping power,
-        # and with ``wear`` roll, load and sliding speed of every pair slot (3 x 3 x 2N)
-        diag = ti.Vector.zero(real, 6 * N + 2 + (18 * N if ti.static(wear) else 0))
+        diag = ti.Vector.zero(real, ti.static(n_diag(N, wear, S)))
         # input torque on the sun (u = r_bs theta)
         Q[2] += pl[P_TORQUE] / geo[G_RS]
         # bearings of sun, ring, carrier to ground
@@ -102,8 +144,8 @@ def integrator(real_name: str = "f64"):
         cp = geo[G_CP]
         for n in ti.static(range(N)):
             p = ti.static(9 + 3 * n)
-            c = cpsi[n]
-            s = spsi[n]
+            c = mcs[2 * N + n, 0]
+            s = mcs[2 * N + n, 1]
             dz = q[6] * c + q[7] * s - q[p]
             de = -q[6] * s + q[7] * c - q[p + 1] + q[8]
             vz = v[6] * c + v[7] * s - v[p]
@@ -118,8 +160,6 @@ def integrator(real_name: str = "f64"):
         # meshes
         mu = pl[P_MU]
         inv_v0 = pl[P_INV_V0]
-        w_rel = pl[P_SPEED] * (1.0 - 1.0 / geo[G_RATIO])
-        roll_speed = geo[G_RS] * w_rel  # m/s along the line of action, both meshes
         p_fric = 0.0
         p_damp = 0.0
         for m in ti.static(range(2 * N)):
@@ -135,57 +175,100 @@ def integrator(real_name: str = "f64"):
             for j in ti.static(range(6)):
                 delta += J[j] * q[dofs[j]]
                 ddelta += J[j] * v[dofs[j]]
-                vt = v[dofs[j]] + vnom[dofs[j]]  # sliding includes the nominal rotation
-                g0v += G0[j] * vt
-                g1v += G1[j] * vt
-            c_mesh = pl[P_C_SP + mt]
-            pitch = minfo[mt, M_PITCH]
-            pos = xi0[m] + roll_speed * t
-            pos = pos - ti.floor(pos * minfo[mt, M_INV_PITCH]) * pitch
-            rho = ti.Vector.zero(real, 3)
-            kk = ti.Vector.zero(real, 3)
-            ee = ti.Vector.zero(real, 3)
+                vt = v[dofs[j]]
+                if ti.static(j in ROT):
+                    vt += vnom[dofs[j]]  # sliding includes the nominal rotation
+                if ti.static(j in G0_NZ):
+                    g0v += G0[j] * vt
+                if ti.static(j in G1_NZ):
+                    g1v += G1[j] * vt
             k_act = 0.0
             k_geo = 0.0
-            for i in ti.static(range(3)):
-                rho[i] = minfo[mt, M_START] + pos + i * pitch
-                if i < minfo[mt, M_SLOTS] and rho[i] <= minfo[mt, M_END]:
-                    kk[i], ee[i] = table(tab, b, mt, rho[i], minfo[mt, M_TAB0], minfo[mt, M_TABD])
-                    k_geo += kk[i]
-                    if delta > ee[i]:
-                        k_act += kk[i]
+            for i in ti.static(range(S)):
+                k_geo += kk[m, i]
+                k_act += ti.select(delta > ee[m, i], kk[m, i], 0.0)
             F = 0.0
             fr_sum = 0.0
             fr_rho = 0.0
-            if k_act > 0.0:
-                damp_per_k = c_mesh * ddelta / k_act
-                for i in ti.static(range(3)):
-                    if kk[i] > 0.0 and delta > ee[i]:
-                        fe_ = kk[i] * (delta - ee[i])
-                        fi = ti.max(fe_ + damp_per_k * kk[i], 0.0)
-                        F += fi
-                        p_damp += (fi - fe_) * ddelta
-                        vs = g0v + rho[i] * g1v  # sliding velocity of this pair
-                        x = vs * inv_v0
-                        fr = -mu * fi * x / ti.sqrt(1.0 + x * x)
-                        p_fric -= fr * vs
-                        fr_sum += fr
-                        fr_rho += fr * rho[i]
-                        if ti.static(wear):
-                            diag[6 * N + 2 + 3 * (3 * m + i)] = rho[i]
-                            diag[6 * N + 3 + 3 * (3 * m + i)] = fi
-                            diag[6 * N + 4 + 3 * (3 * m + i)] = vs
+            # branch-free: every slot is evaluated and the loads of pairs out of contact are
+            # zero (selects), which the CPU runs faster than unpredictable contact branches
+            damp_per_k = pl[P_C_SP + mt] * ddelta / ti.select(k_act > 0.0, k_act, 1.0)
+            for i in ti.static(range(S)):
+                active = (kk[m, i] > 0.0) & (delta > ee[m, i])  # pair in contact (Eq. 20)
+                fe_ = kk[m, i] * (delta - ee[m, i])
+                fi = ti.select(active, ti.max(fe_ + damp_per_k * kk[m, i], 0.0), 0.0)
+                F += fi
+                p_damp += ti.select(active, (fi - fe_) * ddelta, 0.0)
+                vs = g0v + rho[m, i] * g1v  # sliding velocity of this pair
+                x = vs * inv_v0
+                fr = -mu * fi * x / ti.sqrt(1.0 + x * x)
+                p_fric -= fr * vs
+                fr_sum += fr
+                fr_rho += fr * rho[m, i]
+                if ti.static(wear):
+                    diag[6 * N + 2 + 3 * (S * m + i)] = rho[m, i]
+                    diag[6 * N + 3 + 3 * (S * m + i)] = fi
+                    diag[6 * N + 4 + 3 * (S * m + i)] = vs
             for j in ti.static(range(6)):
-                Q[dofs[j]] += fr_sum * G0[j] + fr_rho * G1[j] - F * J[j]
+                if ti.static(j in G1_NZ):
+                    Q[dofs[j]] += fr_sum * G0[j] + fr_rho * G1[j] - F * J[j]
+                elif ti.static(j in G0_NZ):
+                    Q[dofs[j]] += fr_sum * G0[j] - F * J[j]
+                else:
+                    Q[dofs[j]] -= F * J[j]
             diag[m] = F
             diag[2 * N + m] = delta
             diag[4 * N + m] = k_geo
         diag[6 * N] = p_fric
         diag[6 * N + 1] = p_damp
-        a = ti.Vector.zero(real, ndof)
+        acc = ti.Vector.zero(real, ndof)
         for j in ti.static(range(ndof)):
-            a[j] = Q[j] * minv[j]
-        return a, diag
+            acc[j] = Q[j] * minv[j]
+        return acc, diag
+
+    @ti.func
+    def record_values(N: ti.template(), S: ti.template(), wear: ti.template(), q, v, diag, pl, w_s, w_c,
+                      geo, kb, cb, mcs):
+        """One recorded instant: the output channels (``channel_names``), the powers of the
+        energy balance (W) and, with ``wear``, the contact of every pair slot (roll, load,
+        sliding speed)."""
+        nch = ti.static(6 * N + 3)
+        rec = ti.Vector.zero(real, ti.static(n_record(N, wear, S)))
+        fsum = 0.0
+        ksum = 0.0
+        for n in ti.static(range(N)):
+            fsum += diag[n]
+            ksum += diag[4 * N + n]
+        for m in ti.static(range(2 * N)):
+            rec[m] = diag[m]
+            rec[2 * N + m] = diag[2 * N + m]
+        rec[4 * N] = v[0]
+        rec[4 * N + 1] = v[1]
+        rec[4 * N + 2] = (w_s + v[2] / geo[G_RS]) / (w_c + v[8] / geo[G_RC])
+        for n in ti.static(range(N)):
+            rec[4 * N + 3 + n] = diag[n] / fsum
+            rec[5 * N + 3 + n] = diag[4 * N + n] / ksum
+        # power balance (fixed frame): in, out (carrier load), losses
+        t_load = -geo[G_RC] * (kb[8] * q[8] + cb[8] * v[8])
+        rec[nch + E_IN] = pl[P_TORQUE] * (w_s + v[2] / geo[G_RS])
+        rec[nch + E_OUT] = -t_load * (w_c + v[8] / geo[G_RC])
+        rec[nch + E_FRIC] = diag[6 * N]
+        p_bear = 0.0
+        for j in ti.static(range(9)):
+            p_bear += cb[j] * v[j] * v[j]
+        for n in ti.static(range(N)):
+            p = ti.static(9 + 3 * n)
+            c = mcs[2 * N + n, 0]
+            s = mcs[2 * N + n, 1]
+            vz = v[6] * c + v[7] * s - v[p]
+            ve = -v[6] * s + v[7] * c - v[p + 1] + v[8]
+            p_bear += geo[G_CP] * (vz * vz + ve * ve)
+        rec[nch + E_DAMP] = diag[6 * N + 1] + p_bear
+        if ti.static(wear):
+            for m in ti.static(range(2 * N)):  # nested: static loops of <= 32 entries compile faster
+                for k in ti.static(range(3 * S * m, 3 * S * (m + 1))):
+                    rec[nch + 4 + k] = diag[6 * N + 2 + k]
+        return rec
 
     @ti.func
     def half_disc_area(u):
@@ -193,7 +276,7 @@ def integrator(real_name: str = "f64"):
         return 0.5 * (u * ti.sqrt(ti.max(1.0 - u * u, 0.0)) + ti.asin(u))
 
     @ti.func
-    def accumulate_flank(wgrid: ti.template(), wacc: ti.template(), b, flank: ti.template(),
+    def accumulate_flank(wgrid: ti.template(), wacc: ti.template(), b, flank,
                          rho_g, r_b, a, p0, vs_abs, roll_speed, dt):
         """Add one time step of a contact of half-width a [m] and peak pressure p0 [Pa],
         centred at roll rho_g [m] of ``flank`` and moving along it at ``roll_speed`` [m/s],
@@ -241,9 +324,69 @@ def integrator(real_name: str = "f64"):
                 accumulate_flank(wgrid, wacc, 0, flank, hist[k, 0], r_b, hist[k, 1], hist[k, 2], hist[k, 3],
                                  roll_speed, dt)
 
+    @ti.func
+    def record(N: ti.template(), S: ti.template(), wear: ti.template(), b, r, rec, cs1, sn1, dt,
+               stats: ti.template(), harm: ti.template(), energy: ti.template(), series: ti.template(),
+               scratch: ti.template(), wprof: ti.template(), wgrid: ti.template(), wpar: ti.template(),
+               wacc: ti.template(), geo, roll_speed):
+        """Add recorded step ``r`` of sample ``b`` (``record_values`` ``rec``) to the
+        statistics, the DTE Fourier sums (cos, sin of the mesh phase: cs1, sn1), the work
+        integrals and, with ``wear``, the flank wear integrals."""
+        nch = ti.static(6 * N + 3)
+        for j in ti.static(range(nch)):
+            x = rec[j]
+            if r == 0:
+                stats[b, j, 2] = x
+                stats[b, j, 3] = x
+            stats[b, j, 0] += x
+            stats[b, j, 1] += x * x
+            stats[b, j, 2] = ti.min(stats[b, j, 2], x)
+            stats[b, j, 3] = ti.max(stats[b, j, 3], x)
+            if r < series.shape[1]:
+                series[b, r, j] = x
+        cs = cs1
+        sn = sn1
+        for h in ti.static(range(N_HARM)):
+            if h > 0:  # cos/sin of (h+1) ph by the angle-addition recurrence
+                cn = cs * cs1 - sn * sn1
+                sn = sn * cs1 + cs * sn1
+                cs = cn
+            harm[b, 0, h, 0] += rec[2 * N] * cs
+            harm[b, 0, h, 1] += rec[2 * N] * sn
+            harm[b, 1, h, 0] += rec[3 * N] * cs
+            harm[b, 1, h, 1] += rec[3 * N] * sn
+        for e in ti.static(range(4)):
+            energy[b, e] += rec[nch + e] * dt
+        if ti.static(wear):
+            # through a per-sample row of global memory, so that one copy of the wear code
+            # serves every pair slot (a loop over a local vector would be unrolled 6 N S times)
+            for m in ti.static(range(2 * N)):
+                for k in ti.static(range(3 * S * m, 3 * S * (m + 1))):
+                    scratch[b, k] = rec[nch + 4 + k]
+            for k in range(2 * N * S):  # pair slot k = S m + i of mesh m
+                fi = scratch[b, 3 * k + 1]
+                if fi > 0.0:
+                    m = k // S
+                    rho1 = scratch[b, 3 * k]
+                    vs_abs = ti.abs(scratch[b, 3 * k + 2])
+                    # gear 1: sun (flank 0, convex) or ring (flank 3, concave);
+                    # gear 2: the planet's flank 1 or 2
+                    f1, f2, sgn, line, r_b1 = 0, 1, 1.0, wpar[2], geo[G_RS]
+                    if m >= N:
+                        f1, f2, sgn, line, r_b1 = 3, 2, -1.0, wpar[3], geo[G_RR]
+                    rho2 = sgn * (line - rho1)
+                    r1 = rho1 - sgn * func_flank_wear(wprof, wgrid, b, f1, rho1)
+                    r2 = rho2 - func_flank_wear(wprof, wgrid, b, f2, rho2)
+                    R = 1.0 / (sgn / r1 + 1.0 / r2)  # Eq. 18, worn radii
+                    hw = ti.sqrt(4.0 * fi * R / (3.141592653589793 * wpar[1] * wpar[0]))  # Hertz half-width
+                    p0 = 2.0 * fi / (3.141592653589793 * hw * wpar[1])
+                    accumulate_flank(wgrid, wacc, b, f1, rho1, r_b1, hw, p0, vs_abs, roll_speed, dt)
+                    accumulate_flank(wgrid, wacc, b, f2, rho2, geo[G_RP], hw, p0, vs_abs, roll_speed, dt)
+
     @ti.kernel
     def kernel_rk4(
         N: ti.template(),
+        S: ti.template(),                      # pair slots per mesh (most pairs in contact at once)
         wear: ti.template(),
         q_io: arr(2), v_io: arr(2),            # [B, ndof] state, updated in place
         par: arr(2),                           # [B, N_PAR]
@@ -252,6 +395,7 @@ def integrator(real_name: str = "f64"):
         minv: arr(1), kb: arr(1), cb: arr(1), geo: arr(1),
         minfo: arr(2), xi0: arr(1), cpsi: arr(1), spsi: arr(1),
         t0: real, dt: real, n_steps: ti.i32, record_from: ti.i32, w_mesh: real,
+        n_workers: ti.i32,                     # parallel iterations (see DynamicsProblem.run)
         stats: arr(3),                         # [B, n_ch, 4]
         harm: arr(4),                          # [B, 2, N_HARM, 2] DTE of planet 0 (sp, rp)
         energy: arr(2),                        # [B, 4] work integrals (J)
@@ -260,140 +404,77 @@ def integrator(real_name: str = "f64"):
         wgrid: arr(2),                         # [4, 2] flank roll0, droll (m)
         wpar: arr(1),                          # E* (Pa), face width (m), L_sp, L_rp (m)
         wacc: arr(4),                          # [B, 4, n_prof, 6] wear integrals (see accumulate_flank)
+        scratch: arr(2),                       # [B, 6 N S] pair contacts of one instant (wear)
     ):
         ndof = ti.static(3 * (N + 3))
-        nch = ti.static(6 * N + 3)
-        for b in range(q_io.shape[0]):
-            q = ti.Vector.zero(real, ndof)
-            v = ti.Vector.zero(real, ndof)
-            for j in ti.static(range(ndof)):
-                q[j] = q_io[b, j]
-                v[j] = v_io[b, j]
-            # local copies of the constants, read once per sample instead of every stage
-            pl = ti.Vector([par[b, j] for j in ti.static(range(N_PAR))], real)
-            mcs_l = ti.Matrix([[mcs[m, 0], mcs[m, 1]] for m in ti.static(range(2 * N))], real)
-            rg_l = ti.Vector([rg[j] for j in ti.static(range(9))], real)
-            minv_l = ti.Vector([minv[j] for j in ti.static(range(ndof))], real)
-            kb_l = ti.Vector([kb[j] for j in ti.static(range(9))], real)
-            cb_l = ti.Vector([cb[j] for j in ti.static(range(9))], real)
-            geo_l = ti.Vector([geo[j] for j in ti.static(range(7))], real)
-            minfo_l = ti.Matrix([[minfo[mt, j] for j in ti.static(range(7))] for mt in ti.static(range(2))], real)
-            xi0_l = ti.Vector([xi0[m] for m in ti.static(range(2 * N))], real)
-            cpsi_l = ti.Vector([cpsi[n] for n in ti.static(range(N))], real)
-            spsi_l = ti.Vector([spsi[n] for n in ti.static(range(N))], real)
-            w_s = par[b, P_SPEED]
-            w_c = w_s / geo[G_RATIO]
-            vnom = ti.Vector.zero(real, ndof)
-            vnom[2] = geo[G_RS] * (w_s - w_c)
-            vnom[5] = -geo[G_RR] * w_c
-            for n in ti.static(range(N)):
-                vnom[9 + 3 * n + 2] = -geo[G_RS] * (w_s - w_c)
-            for step in range(n_steps):
-                t = t0 + step * dt
-                kq = ti.Vector.zero(real, ndof)
-                kv = ti.Vector.zero(real, ndof)
-                sq = ti.Vector.zero(real, ndof)
-                sv = ti.Vector.zero(real, ndof)
-                for stage in range(4):
-                    c = 0.0
-                    w = 1.0
-                    if stage == 1 or stage == 2:
-                        c = 0.5
-                        w = 2.0
-                    if stage == 3:
-                        c = 1.0
-                    qs = q + (c * dt) * kq
-                    vs = v + (c * dt) * kv
-                    a, diag = rhs(N, wear, b, qs, vs, t + c * dt, pl, mcs_l, rg_l, minv_l, kb_l, cb_l, geo_l,
-                                  minfo_l, xi0_l, tab, cpsi_l, spsi_l, vnom)
-                    kq = vs
-                    kv = a
-                    sq += w * kq
-                    sv += w * kv
-                    if stage == 0 and step >= record_from:
-                        r = step - record_from
-                        ch = ti.Vector.zero(real, nch)
-                        fsum = 0.0
-                        ksum = 0.0
-                        for n in ti.static(range(N)):
-                            fsum += diag[n]
-                            ksum += diag[4 * N + n]
-                        for m in ti.static(range(2 * N)):
-                            ch[m] = diag[m]
-                            ch[2 * N + m] = diag[2 * N + m]
-                        ch[4 * N] = v[0]
-                        ch[4 * N + 1] = v[1]
-                        ch[4 * N + 2] = (w_s + v[2] / geo[G_RS]) / (w_c + v[8] / geo[G_RC])
-                        for n in ti.static(range(N)):
-                            ch[4 * N + 3 + n] = diag[n] / fsum
-                            ch[5 * N + 3 + n] = diag[4 * N + n] / ksum
-                        for j in ti.static(range(nch)):
-                            x = ch[j]
-                            if r == 0:
-                                stats[b, j, 2] = x
-                                stats[b, j, 3] = x
-                            stats[b, j, 0] += x
-                            stats[b, j, 1] += x * x
-                            stats[b, j, 2] = ti.min(stats[b, j, 2], x)
-                            stats[b, j, 3] = ti.max(stats[b, j, 3], x)
-                            if r < series.shape[1]:
-                                series[b, r, j] = x
-                        ph = w_mesh * (t - t0 - record_from * dt)
-                        c1 = ti.cos(ph)
-                        s1 = ti.sin(ph)
-                        cs = c1
-                        sn = s1
-                        for h in ti.static(range(N_HARM)):
-                            if h > 0:  # cos/sin of (h+1) ph by the angle-addition recurrence
-                                cn = cs * c1 - sn * s1
-                                sn = sn * c1 + cs * s1
-                                cs = cn
-                            harm[b, 0, h, 0] += ch[2 * N] * cs
-                            harm[b, 0, h, 1] += ch[2 * N] * sn
-                            harm[b, 1, h, 0] += ch[3 * N] * cs
-                            harm[b, 1, h, 1] += ch[3 * N] * sn
-                        # power balance (fixed frame): in, out (carrier load), losses
-                        t_load = -geo[G_RC] * (kb[8] * q[8] + cb[8] * v[8])
-                        energy[b, E_IN] += par[b, P_TORQUE] * (w_s + v[2] / geo[G_RS]) * dt
-                        energy[b, E_OUT] += -t_load * (w_c + v[8] / geo[G_RC]) * dt
-                        energy[b, E_FRIC] += diag[6 * N] * dt
-                        p_bear = 0.0
-                        for j in ti.static(range(9)):
-                            p_bear += cb[j] * v[j] * v[j]
-                        for n in ti.static(range(N)):
-                            p = ti.static(9 + 3 * n)
-                            vz = v[6] * cpsi[n] + v[7] * spsi[n] - v[p]
-                            ve = -v[6] * spsi[n] + v[7] * cpsi[n] - v[p + 1] + v[8]
-                            p_bear += geo[G_CP] * (vz * vz + ve * ve)
-                        energy[b, E_DAMP] += (diag[6 * N + 1] + p_bear) * dt
-                        if ti.static(wear):
-                            w_rel = w_s - w_c
-                            roll_speed = geo_l[G_RS] * w_rel  # contact speed along every flank's roll
-                            for m in ti.static(range(2 * N)):
-                                for i in ti.static(range(3)):
-                                    fi = diag[6 * N + 3 + 3 * (3 * m + i)]
-                                    if fi > 0.0:
-                                        rho1 = diag[6 * N + 2 + 3 * (3 * m + i)]
-                                        vs_abs = ti.abs(diag[6 * N + 4 + 3 * (3 * m + i)])
-                                        # gear 1: sun (flank 0, convex) or ring (flank 3, concave);
-                                        # gear 2: the planet's flank 1 or 2
-                                        f1 = ti.static(0 if m < N else 3)
-                                        f2 = ti.static(1 if m < N else 2)
-                                        sgn = ti.static(1.0 if m < N else -1.0)
-                                        rho2 = sgn * (wpar[ti.static(2 if m < N else 3)] - rho1)
-                                        r1 = rho1 - sgn * func_flank_wear(wprof, wgrid, b, f1, rho1)
-                                        r2 = rho2 - func_flank_wear(wprof, wgrid, b, f2, rho2)
-                                        R = 1.0 / (sgn / r1 + 1.0 / r2)  # Eq. 18, worn radii
-                                        hw = ti.sqrt(4.0 * fi * R / (3.141592653589793 * wpar[1] * wpar[0]))
-                                        p0 = 2.0 * fi / (3.141592653589793 * hw * wpar[1])
-                                        r_b1 = geo_l[ti.static(G_RS if m < N else G_RR)]
-                                        accumulate_flank(wgrid, wacc, b, f1, rho1, r_b1, hw, p0, vs_abs, roll_speed, dt)
-                                        accumulate_flank(wgrid, wacc, b, f2, rho2, geo_l[G_RP], hw, p0, vs_abs,
-                                                         roll_speed, dt)
-                q += (dt / 6.0) * sq
-                v += (dt / 6.0) * sv
-            for j in ti.static(range(ndof)):
-                q_io[b, j] = q[j]
-                v_io[b, j] = v[j]
+        B = q_io.shape[0]
+        # iteration w integrates samples [w B / W, (w + 1) B / W): the work is spread evenly
+        # over the W iterations whatever block size Taichi's CPU scheduler gives a range-for
+        # (at least 512 iterations), so that small batches use every thread
+        for w in range(n_workers):
+            lo = ti.cast(ti.cast(w, ti.i64) * B // n_workers, ti.i32)  # 64-bit product: no overflow
+            hi = ti.cast(ti.cast(w + 1, ti.i64) * B // n_workers, ti.i32)
+            for b in range(lo, hi):
+                q = ti.Vector([q_io[b, j] for j in ti.static(range(ndof))], real)
+                v = ti.Vector([v_io[b, j] for j in ti.static(range(ndof))], real)
+                # local copies of the constants, read once per sample instead of every stage
+                pl = ti.Vector([par[b, j] for j in ti.static(range(N_PAR))], real)
+                mcs_l = ti.Matrix([[mcs[m, 0], mcs[m, 1]] for m in ti.static(range(2 * N))]
+                                  + [[cpsi[n], spsi[n]] for n in ti.static(range(N))], real)  # + planet angles
+                rg_l = ti.Vector([rg[j] for j in ti.static(range(9))], real)
+                minv_l = ti.Vector([minv[j] for j in ti.static(range(ndof))], real)
+                kb_l = ti.Vector([kb[j] for j in ti.static(range(9))], real)
+                cb_l = ti.Vector([cb[j] for j in ti.static(range(9))], real)
+                geo_l = ti.Vector([geo[j] for j in ti.static(range(7))], real)
+                minfo_l = ti.Matrix([[minfo[mt, j] for j in ti.static(range(7))] for mt in ti.static(range(2))],
+                                    real)
+                xi0_l = ti.Vector([xi0[m] for m in ti.static(range(2 * N))], real)
+                w_s = pl[P_SPEED]
+                w_c = w_s / geo_l[G_RATIO]
+                roll_speed = geo_l[G_RS] * (w_s - w_c)  # m/s along the line of action and every flank
+                vnom = ti.Vector.zero(real, ndof)
+                vnom[2] = geo_l[G_RS] * (w_s - w_c)
+                vnom[5] = -geo_l[G_RR] * w_c
+                for n in ti.static(range(N)):
+                    vnom[9 + 3 * n + 2] = -geo_l[G_RS] * (w_s - w_c)
+                rho0, k0, e0 = contacts(N, S, b, t0, roll_speed, minfo_l, xi0_l, tab)
+                for step in range(n_steps):
+                    t = t0 + step * dt
+                    kq = ti.Vector.zero(real, ndof)
+                    kv = ti.Vector.zero(real, ndof)
+                    sq = ti.Vector.zero(real, ndof)
+                    sv = ti.Vector.zero(real, ndof)
+                    rho, kk, ee = rho0, k0, e0
+                    for stage in range(4):
+                        c = 0.0
+                        w8 = 1.0
+                        if stage == 1 or stage == 2:
+                            c = 0.5
+                            w8 = 2.0
+                        if stage == 1:
+                            rho, kk, ee = contacts(N, S, b, t + 0.5 * dt, roll_speed, minfo_l, xi0_l, tab)
+                        if stage == 3:
+                            c = 1.0
+                            # the end of this step is the start of the next: the same expression of t
+                            rho, kk, ee = contacts(N, S, b, t0 + (step + 1) * dt, roll_speed, minfo_l, xi0_l, tab)
+                            rho0, k0, e0 = rho, kk, ee
+                        qs = q + (c * dt) * kq
+                        vs = v + (c * dt) * kv
+                        a, diag = rhs(N, S, wear, qs, vs, rho, kk, ee, pl, mcs_l, rg_l, minv_l, kb_l, cb_l,
+                                      geo_l, vnom)
+                        kq = vs
+                        kv = a
+                        sq += w8 * kq
+                        sv += w8 * kv
+                        if stage == 0 and step >= record_from:
+                            rec = record_values(N, S, wear, q, v, diag, pl, w_s, w_c, geo_l, kb_l, cb_l, mcs_l)
+                            ph = w_mesh * (t - t0 - record_from * dt)
+                            record(N, S, wear, b, step - record_from, rec, ti.cos(ph), ti.sin(ph), dt, stats,
+                                   harm, energy, series, scratch, wprof, wgrid, wpar, wacc, geo_l, roll_speed)
+                    q += (dt / 6.0) * sq
+                    v += (dt / 6.0) * sv
+                for j in ti.static(range(ndof)):
+                    q_io[b, j] = q[j]
+                    v_io[b, j] = v[j]
 
     return kernel_rk4, kernel_contact_history

@@ -67,11 +67,14 @@ class NumpyDynamics:
         Q += fr.sum(-1) @ self.G0f + (fr * rho[None]).sum(-1) @ self.G1f - F @ self.Jf
         return Q * self.minv
 
-    def step(self, q, v, t, dt):
-        """One classical RK4 step of the second-order system."""
+    def step(self, q, v, t, dt, t_next=None):
+        """One classical RK4 step of the second-order system from t to ``t_next`` (default
+        t + dt); the kernel ends step n at t0 + (n + 1) dt, the same expression as the start
+        of step n + 1, so that both evaluate the stiffness at the same instant."""
+        t_next = t + dt if t_next is None else t_next
         k1q, k1v = v, self.rhs(q, v, t)
         k2q, k2v = v + 0.5 * dt * k1v, self.rhs(q + 0.5 * dt * k1q, v + 0.5 * dt * k1v, t + 0.5 * dt)
         k3q, k3v = v + 0.5 * dt * k2v, self.rhs(q + 0.5 * dt * k2q, v + 0.5 * dt * k2v, t + 0.5 * dt)
-        k4q, k4v = v + dt * k3v, self.rhs(q + dt * k3q, v + dt * k3v, t + dt)
+        k4q, k4v = v + dt * k3v, self.rhs(q + dt * k3q, v + dt * k3v, t_next)
         return (q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q),
                 v + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v))

@@ -202,6 +202,7 @@ class DynamicsProblem:
         B = self.tables.k_N_per_m.shape[0]
         self.inputs = inputs if inputs is not None else SampleInputs.from_gearset(gs, B)
         self.precision = precision
+        self.arch = arch
         self.dtype = np.float64 if precision == "f64" else np.float32
         self.batch = B
         m = self.model
@@ -261,6 +262,7 @@ class DynamicsProblem:
         recorded periods are returned in ``extras["wear_integrals"]`` [B, 4, n_prof, 6]
         (see ``kernels.accumulate_flank``).
         """
+        from ..backend import cpu_threads
         from .kernels import N_HARM, N_STATS, channel_names, integrator, n_channels
 
         m = self.model
@@ -299,13 +301,18 @@ class DynamicsProblem:
         kb = m.bearing_k.ravel()
         cb = m.bearing_c.ravel()
         c = lambda a: np.ascontiguousarray(a, dt_)  # noqa: E731
+        slots = int(self.tables.info[:, 3].max())
+        # CPU: 512 iterations per thread (Taichi's smallest CPU block), samples spread evenly
+        # over them; GPU: one thread per sample
+        n_workers = 512 * cpu_threads() if self.arch == "cpu" else B
+        scratch = np.zeros((B, 6 * N * slots if with_wear else 1), dt_)
         integrator(self.precision)[0](
-            N, with_wear, q, v, c(self.par), c(np.stack([self.tables.k_N_per_m, self.tables.e_m], axis=-1)),
+            N, slots, with_wear, q, v, c(self.par), c(np.stack([self.tables.k_N_per_m, self.tables.e_m], axis=-1)),
             c(self._row_cs), c(self._row_scalars),
             c(1.0 / m.mass_kg), c(kb), c(cb), c(self.geo), c(self.tables.kernel_info()), c(self.xi0),
             c(np.cos(m.psi_rad)), c(np.sin(m.psi_rad)),
-            self.t, dt, n_steps, record_from, 2 * np.pi * f_mesh, stats, harm, energy, ser,
-            c(wprof), c(wgrid), c(wpar), wacc)
+            self.t, dt, n_steps, record_from, 2 * np.pi * f_mesh, n_workers, stats, harm, energy, ser,
+            c(wprof), c(wgrid), c(wpar), wacc, scratch)
         self.q, self.v = q.astype(float), v.astype(float)
         self.t += n_steps * dt
         s = stats.astype(float)
