@@ -288,7 +288,8 @@ def integrator(real_name: str = "f64"):
         int p dt = p0 (A(u2) - A(u1)) h / V with A the area under sqrt(1 - u^2),
         h = a r_b / rho_j the half-width in roll distance at the point (ds = rho / r_b drho).
         Per point: int p dt, int dt, int |v_slide| dt, passes, p0 x passes,
-        int p |v_slide| dt."""
+        int p |v_slide| dt.  Each sample belongs to one thread: the sums are plain loads and
+        stores (``+=`` on a global would be an atomic, a locked compare-and-swap loop)."""
         n = wacc.shape[2]
         x0 = wgrid[flank, 0]
         dx = wgrid[flank, 1]
@@ -307,12 +308,12 @@ def integrator(real_name: str = "f64"):
                 t_in = (u2 - u1) * hj / roll_speed
                 p_dt = p0 * (half_disc_area(u2) - half_disc_area(u1)) * hj / roll_speed
                 passes = 0.5 * (u2 - u1)
-                wacc[b, flank, j, 0] += p_dt
-                wacc[b, flank, j, 1] += t_in
-                wacc[b, flank, j, 2] += vs_abs * t_in
-                wacc[b, flank, j, 3] += passes
-                wacc[b, flank, j, 4] += p0 * passes
-                wacc[b, flank, j, 5] += vs_abs * p_dt
+                wacc[b, flank, j, 0] = wacc[b, flank, j, 0] + p_dt
+                wacc[b, flank, j, 1] = wacc[b, flank, j, 1] + t_in
+                wacc[b, flank, j, 2] = wacc[b, flank, j, 2] + vs_abs * t_in
+                wacc[b, flank, j, 3] = wacc[b, flank, j, 3] + passes
+                wacc[b, flank, j, 4] = wacc[b, flank, j, 4] + p0 * passes
+                wacc[b, flank, j, 5] = wacc[b, flank, j, 5] + vs_abs * p_dt
 
     @ti.kernel
     def kernel_contact_history(hist: arr(2), flank: ti.template(), r_b: real, roll_speed: real, dt: real,
@@ -338,8 +339,8 @@ def integrator(real_name: str = "f64"):
             if r == 0:
                 stats[b, j, 2] = x
                 stats[b, j, 3] = x
-            stats[b, j, 0] += x
-            stats[b, j, 1] += x * x
+            stats[b, j, 0] = stats[b, j, 0] + x
+            stats[b, j, 1] = stats[b, j, 1] + x * x
             stats[b, j, 2] = ti.min(stats[b, j, 2], x)
             stats[b, j, 3] = ti.max(stats[b, j, 3], x)
             if r < series.shape[1]:
@@ -351,12 +352,12 @@ def integrator(real_name: str = "f64"):
                 cn = cs * cs1 - sn * sn1
                 sn = sn * cs1 + cs * sn1
                 cs = cn
-            harm[b, 0, h, 0] += rec[2 * N] * cs
-            harm[b, 0, h, 1] += rec[2 * N] * sn
-            harm[b, 1, h, 0] += rec[3 * N] * cs
-            harm[b, 1, h, 1] += rec[3 * N] * sn
+            harm[b, 0, h, 0] = harm[b, 0, h, 0] + rec[2 * N] * cs
+            harm[b, 0, h, 1] = harm[b, 0, h, 1] + rec[2 * N] * sn
+            harm[b, 1, h, 0] = harm[b, 1, h, 0] + rec[3 * N] * cs
+            harm[b, 1, h, 1] = harm[b, 1, h, 1] + rec[3 * N] * sn
         for e in ti.static(range(4)):
-            energy[b, e] += rec[nch + e] * dt
+            energy[b, e] = energy[b, e] + rec[nch + e] * dt
         if ti.static(wear):
             # through a per-sample row of global memory, so that one copy of the wear code
             # serves every pair slot (a loop over a local vector would be unrolled 6 N S times)
