@@ -36,21 +36,28 @@ def _problem(batch: int, precision: str = "f64", arch: str = "cpu"):
     return DynamicsProblem(gs, mesh_tables(gs, batch=batch), inputs, precision=precision, arch=arch)
 
 
-def time_taichi(batch: int, precision: str = "f64", arch: str = "cpu", min_sample_steps: float = 4e6) -> float:
+REPEATS = 3  # each rate is the best of this many timings: a shared machine only ever slows a run
+
+
+def time_taichi(batch: int, precision: str = "f64", arch: str = "cpu", min_sample_steps: float = 4e6,
+                repeats: int = REPEATS) -> float:
     """Sample-steps per second of the Taichi kernel (compiled beforehand)."""
     p = _problem(batch, precision, arch)
     p.run(1, 1, steps_per_period=64)  # compile and warm up
     periods = max(1, int(np.ceil(min_sample_steps / batch / 256)))
-    t = time.perf_counter()
-    p.run(periods, 1)
-    if arch != "cpu":
-        from ..backend import ti
+    best = 0.0
+    for _ in range(repeats):
+        t = time.perf_counter()
+        p.run(periods, 1)
+        if arch != "cpu":
+            from ..backend import ti
 
-        ti.sync()
-    return batch * periods * 256 / (time.perf_counter() - t)
+            ti.sync()
+        best = max(best, batch * periods * 256 / (time.perf_counter() - t))
+    return best
 
 
-def time_numpy(batch: int, min_sample_steps: float = 4e4) -> float:
+def time_numpy(batch: int, min_sample_steps: float = 4e4, repeats: int = REPEATS) -> float:
     """Sample-steps per second of :class:`NumpyDynamics` (same RHS, vectorised over batch)."""
     from .reference import NumpyDynamics
 
@@ -60,10 +67,13 @@ def time_numpy(batch: int, min_sample_steps: float = 4e4) -> float:
     dt = 1 / p.mesh_frequency_Hz[0] / 256
     steps = max(2, int(np.ceil(min_sample_steps / batch)))
     ref.step(q, v, 0.0, dt)
-    t = time.perf_counter()
-    for s in range(steps):
-        q, v = ref.step(q, v, s * dt, dt)
-    return batch * steps / (time.perf_counter() - t)
+    best = 0.0
+    for _ in range(repeats):
+        t = time.perf_counter()
+        for s in range(steps):
+            q, v = ref.step(q, v, s * dt, dt, (s + 1) * dt)
+        best = max(best, batch * steps / (time.perf_counter() - t))
+    return best
 
 
 _COMPILE_SNIPPET = """

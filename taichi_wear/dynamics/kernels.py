@@ -406,16 +406,18 @@ def integrator(real_name: str = "f64"):
         wpar: arr(1),                          # E* (Pa), face width (m), L_sp, L_rp (m)
         wacc: arr(4),                          # [B, 4, n_prof, 6] wear integrals (see accumulate_flank)
         scratch: arr(2),                       # [B, 6 N S] pair contacts of one instant (wear)
+        todo: ti.types.ndarray(dtype=ti.i32, ndim=1),  # the samples to integrate (the others are left as they are)
     ):
         ndof = ti.static(3 * (N + 3))
-        B = q_io.shape[0]
-        # iteration w integrates samples [w B / W, (w + 1) B / W): the work is spread evenly
-        # over the W iterations whatever block size Taichi's CPU scheduler gives a range-for
-        # (at least 512 iterations), so that small batches use every thread
+        n_todo = todo.shape[0]
+        # iteration w integrates samples todo[w n / W : (w + 1) n / W]: the work is spread
+        # evenly over the W iterations whatever block size Taichi's CPU scheduler gives a
+        # range-for (at least 512 iterations), so that small batches use every thread
         for w in range(n_workers):
-            lo = ti.cast(ti.cast(w, ti.i64) * B // n_workers, ti.i32)  # 64-bit product: no overflow
-            hi = ti.cast(ti.cast(w + 1, ti.i64) * B // n_workers, ti.i32)
-            for b in range(lo, hi):
+            lo = ti.cast(ti.cast(w, ti.i64) * n_todo // n_workers, ti.i32)  # 64-bit product: no overflow
+            hi = ti.cast(ti.cast(w + 1, ti.i64) * n_todo // n_workers, ti.i32)
+            for k in range(lo, hi):
+                b = todo[k]
                 q = ti.Vector([q_io[b, j] for j in ti.static(range(ndof))], real)
                 v = ti.Vector([v_io[b, j] for j in ti.static(range(ndof))], real)
                 # local copies of the constants, read once per sample instead of every stage

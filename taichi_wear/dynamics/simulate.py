@@ -254,8 +254,11 @@ class DynamicsProblem:
 
     def run(self, n_periods: int, record_periods: int | None = None,
             steps_per_period: int = DEFAULT_STEPS_PER_PERIOD, series: bool = False,
-            wear_m: np.ndarray | None = None) -> DynamicsResult:
+            wear_m: np.ndarray | None = None, samples: np.ndarray | None = None) -> DynamicsResult:
         """Integrate ``n_periods`` mesh periods, recording the last ``record_periods``.
+
+        ``samples`` (indices or a boolean mask) integrates only those samples; the others
+        keep their state and get NaN statistics (finished samples of a wear campaign).
 
         With ``wear_m`` [B, 4, n_prof] (the current flank wear, for the worn radii of
         curvature) the contact-pressure and sliding integrals of every flank point over the
@@ -304,7 +307,8 @@ class DynamicsProblem:
         slots = int(self.tables.info[:, 3].max())
         # CPU: 512 iterations per thread (Taichi's smallest CPU block), samples spread evenly
         # over them; GPU: one thread per sample
-        n_workers = 512 * cpu_threads() if self.arch == "cpu" else B
+        todo = np.arange(B, dtype=np.int32) if samples is None else np.arange(B, dtype=np.int32)[samples]
+        n_workers = 512 * cpu_threads() if self.arch == "cpu" else max(len(todo), 1)
         scratch = np.zeros((B, 6 * N * slots if with_wear else 1), dt_)
         integrator(self.precision)[0](
             N, slots, with_wear, q, v, c(self.par), c(np.stack([self.tables.k_N_per_m, self.tables.e_m], axis=-1)),
@@ -312,10 +316,17 @@ class DynamicsProblem:
             c(1.0 / m.mass_kg), c(kb), c(cb), c(self.geo), c(self.tables.kernel_info()), c(self.xi0),
             c(np.cos(m.psi_rad)), c(np.sin(m.psi_rad)),
             self.t, dt, n_steps, record_from, 2 * np.pi * f_mesh, n_workers, stats, harm, energy, ser,
-            c(wprof), c(wgrid), c(wpar), wacc, scratch)
+            c(wprof), c(wgrid), c(wpar), wacc, scratch, np.ascontiguousarray(todo))
         self.q, self.v = q.astype(float), v.astype(float)
         self.t += n_steps * dt
         s = stats.astype(float)
+        if samples is not None:  # no statistics for samples left out
+            skipped = np.ones(B, dtype=bool)
+            skipped[todo] = False
+            s[skipped] = np.nan
+            harm[skipped] = np.nan
+            energy[skipped] = np.nan
+            ser[skipped] = np.nan
         mean = s[..., 0] / n_rec
         var = np.maximum(s[..., 1] / n_rec - mean**2, 0.0)
         T = n_rec * dt

@@ -184,14 +184,19 @@ def run_coupled(gs, inputs=None, settings: WearSettings = WearSettings(), batch:
         else:
             prob.set_tables(tables)
             settle = st.settle_periods
-        res = prob.run(settle + st.record_periods, st.record_periods, st.steps_per_period, wear_m=wear)
+        # only the samples whose wear changed since the last stage (all at stage 0): finished
+        # samples are no longer integrated, their rows are not kept (``_own_stages``)
+        ran = np.ones(B, dtype=bool) if stage == 0 else moved
+        res = prob.run(settle + st.record_periods, st.record_periods, st.steps_per_period, wear_m=wear,
+                       samples=None if ran.all() else ran)
         t2 = time.perf_counter()
         timings["stiffness_s"] += t1 - t0
         timings["dynamics_s"] += t2 - t1
         if stage == 0:
             q_ref = prob.static_state()  # carries the large static rotation of the load shaft
         excursion = np.abs(np.nan_to_num(prob.q - q_ref, nan=np.inf)).max(1)
-        bad = ~np.isfinite(prob.q).all(1) | ~np.isfinite(res.std).all(1) | (excursion > st.runaway_displacement_m)
+        bad = ran & (~np.isfinite(prob.q).all(1) | ~np.isfinite(res.std).all(1)
+                     | (excursion > st.runaway_displacement_m))
         new_bad = bad & ~diverged
         diverged |= bad
         active &= ~diverged
@@ -231,6 +236,7 @@ def run_coupled(gs, inputs=None, settings: WearSettings = WearSettings(), batch:
             mode[b] = f"wear_{FLANK_NAMES[first[b]]}"
         dN = np.minimum(dN, to_limit)
         dN = np.where(active, np.maximum(dN, 0.0), 0.0)
+        moved = active.copy()  # these need the dynamics of their new wear state
         wear = wear + rate * dN[:, None, None]
         cycles = cycles + dN
         life[hit] = cycles[hit]
@@ -247,8 +253,8 @@ def run_coupled(gs, inputs=None, settings: WearSettings = WearSettings(), batch:
 
 def _own_stages(hist: WearHistory) -> list[np.ndarray]:
     """Per stage, the samples whose own run includes it: stage 0 and every stage after a
-    wear increment.  A batch keeps stepping samples that are done until the last one is,
-    and those extra stages must not depend on the batch, so they are left out."""
+    wear increment.  A batch goes on until its last sample is done; the stages after a
+    sample's own end are not integrated for it (NaN statistics) and are left out."""
     keep = [np.ones(len(hist.cycles[0]), dtype=bool)]
     for prev, cur in zip(hist.cycles, hist.cycles[1:]):
         keep.append(cur > prev)
