@@ -1,8 +1,15 @@
 """The one place that imports and initialises Taichi.
 
 Taichi prints a banner on import and on ``ti.init`` to stdout; both are sent to stderr here
-so that ``--json`` output stays parseable.  ``fast_math`` is off so float64 results are
-bit-stable (engineering notes); the offline cache stays on (warm starts ~0.3 s).
+so that ``--json`` output stays parseable.  The offline cache stays on (warm starts ~1 s).
+
+Floating point: ``fast_math`` is on by default.  It lets LLVM fuse multiply-adds and
+reorder arithmetic within a sample, which makes the dynamics kernel 1.8x faster on an
+AVX-512 Xeon (``taichi-wear bench``); results change at the level of the last bits, and
+stay bitwise independent of batch size, position in the batch and thread count (each
+sample runs the same compiled code, tests/test_dynamics.py).  ``TAICHI_WEAR_STRICT_FP=1``
+(or ``init(fast_math=False)``) gives strict IEEE arithmetic, bitwise equal to the same
+operations in NumPy order.
 """
 
 from __future__ import annotations
@@ -36,18 +43,28 @@ ARCHS = {"cpu": ti.cpu, "cuda": ti.cuda, "vulkan": ti.vulkan}
 _state: dict = {}
 
 
-def init(arch: str = "cpu", threads: int | None = None, offline_cache: bool = True) -> str:
+def default_fast_math() -> bool:
+    """fast_math unless ``TAICHI_WEAR_STRICT_FP`` is set to a true value."""
+    return os.environ.get("TAICHI_WEAR_STRICT_FP", "").strip().lower() in ("", "0", "false", "no")
+
+
+def init(arch: str = "cpu", threads: int | None = None, offline_cache: bool = True,
+         fast_math: bool | None = None) -> str:
     """Initialise Taichi once per process; later calls with the same settings are no-ops.
 
-    ``threads`` sets ``cpu_max_num_threads`` (Taichi ignores OMP_NUM_THREADS).
-    Returns the arch name in use.
+    ``threads`` sets ``cpu_max_num_threads`` (Taichi ignores OMP_NUM_THREADS);
+    ``fast_math`` None keeps the current setting, or takes :func:`default_fast_math` when
+    Taichi is not initialised yet.  Returns the arch name in use.
     """
-    if _state and _state["key"][0] == arch and threads in (None, _state["key"][1]):
-        return arch  # already initialised so (threads=None: keep whatever was chosen)
-    key = (arch, threads)
+    if (_state and _state["key"][0] == arch and threads in (None, _state["key"][1])
+            and fast_math in (None, _state["key"][2])):
+        return arch  # already initialised so (None: keep whatever was chosen)
+    if fast_math is None:
+        fast_math = _state["key"][2] if _state else default_fast_math()
+    key = (arch, threads, fast_math)
     if arch not in ARCHS:
         raise ValueError(f"arch = {arch!r}: must be one of {', '.join(ARCHS)}")
-    kwargs = dict(arch=ARCHS[arch], default_fp=ti.f64, fast_math=False, log_level=ti.WARN,
+    kwargs = dict(arch=ARCHS[arch], default_fp=ti.f64, fast_math=fast_math, log_level=ti.WARN,
                   offline_cache=offline_cache)
     if threads:
         kwargs["cpu_max_num_threads"] = int(threads)

@@ -159,6 +159,16 @@ def test_sample_independent_of_batch():
         r1 = one.run(6, 2, steps_per_period=128)
         assert np.array_equal(r1.mean[0], rb.mean[i]) and np.array_equal(r1.max[0], rb.max[i])
         assert np.array_equal(one.q[0], batch.q[i])
+    # a batch large enough that each of the kernel's 512 x threads iterations integrates
+    # several samples in turn, the three samples first, in the middle and last
+    B = 2600
+    mu_big = np.random.default_rng(5).uniform(0.1, 0.2, B)
+    pos = [0, 1333, B - 1]
+    mu_big[pos] = mus
+    big = DynamicsProblem(gs, mesh_tables(gs, batch=B), SampleInputs.from_gearset(gs, B, friction_coefficient=mu_big))
+    rbig = big.run(6, 2, steps_per_period=128)
+    for i, b in enumerate(pos):
+        assert np.array_equal(rbig.mean[b], rb.mean[i]) and np.array_equal(big.q[b], batch.q[i])
 
 
 def test_in_phase_planets_cancel_sun_forces():
@@ -226,7 +236,28 @@ def test_results_independent_of_thread_count():
         r = subprocess.run([sys.executable, "-c", _THREADS_SNIPPET, str(threads)], capture_output=True, text=True)
         assert r.returncode == 0, r.stderr
         outs.append(r.stdout.strip().splitlines()[-1])
-    assert outs[0] == outs[1]  # bitwise (fast_math off)
+    assert outs[0] == outs[1]  # bitwise: each sample runs the same compiled code
+
+
+def test_strict_and_fast_math_agree():
+    """TAICHI_WEAR_STRICT_FP=1 (IEEE order of operations) and the default fast_math differ
+    by rounding only: measured 3e-13 on q and 6e-11 on the statistics after 4 mesh periods
+    through contact switches, which amplify last-bit differences; 1e-9 and 1e-8 bound them."""
+    import os
+    import subprocess
+    import sys
+
+    outs = {}
+    for strict in ("0", "1"):
+        r = subprocess.run([sys.executable, "-c", _THREADS_SNIPPET, "2"], capture_output=True, text=True,
+                           env=dict(os.environ, TAICHI_WEAR_STRICT_FP=strict))
+        assert r.returncode == 0, r.stderr
+        outs[strict] = np.frombuffer(bytes.fromhex(r.stdout.strip().splitlines()[-1]))
+    fast, strict = outs["0"], outs["1"]
+    assert not np.array_equal(fast, strict)  # the two modes really compile differently
+    n = 7 * 21  # q of 7 samples x 21 DOF, then the statistics
+    assert np.abs(fast[:n] - strict[:n]).max() <= 1e-9 * np.abs(strict[:n]).max()
+    assert np.allclose(fast[n:], strict[n:], rtol=1e-8, atol=0)
 
 
 def test_cli_modes_and_dynamics_json(tmp_path):
