@@ -63,7 +63,7 @@ def time_taichi(batch: int, precision: str = "f64", arch: str = "cpu", min_sampl
     return batch * extra * 256 / max(best_time(1 + extra) - best_time(1), 1e-9)
 
 
-def time_numpy(batch: int, min_sample_steps: float = 4e4, repeats: int = REPEATS) -> float:
+def time_numpy(batch: int, min_sample_steps: float = 2e5, repeats: int = REPEATS, max_steps: int = 2000) -> float:
     """Sample-steps per second of :class:`NumpyDynamics` (same RHS, vectorised over batch)."""
     from .reference import NumpyDynamics
 
@@ -71,7 +71,7 @@ def time_numpy(batch: int, min_sample_steps: float = 4e4, repeats: int = REPEATS
     ref = NumpyDynamics(p)
     q, v = p.q.copy(), p.v.copy()
     dt = 1 / p.mesh_frequency_Hz[0] / 256
-    steps = max(2, int(np.ceil(min_sample_steps / batch)))
+    steps = max(5, min(int(np.ceil(min_sample_steps / batch)), max_steps))
     ref.step(q, v, 0.0, dt)
     best = 0.0
     for _ in range(repeats):
