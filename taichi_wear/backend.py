@@ -8,8 +8,8 @@ reorder arithmetic within a sample, which makes the dynamics kernel 1.8x faster 
 AVX-512 Xeon (``taichi-wear bench``); results change at the level of the last bits, and
 stay bitwise independent of batch size, position in the batch and thread count (each
 sample runs the same compiled code, tests/test_dynamics.py).  ``TAICHI_WEAR_STRICT_FP=1``
-(or ``init(fast_math=False)``) gives strict IEEE arithmetic, bitwise equal to the same
-operations in NumPy order.
+(or ``init(fast_math=False)``) gives strict IEEE arithmetic: no fused multiply-adds, no
+reordering.
 """
 
 from __future__ import annotations
@@ -74,6 +74,11 @@ def init(arch: str = "cpu", threads: int | None = None, offline_cache: bool = Tr
         ti.init(**kwargs)
     _state["key"] = key
     return arch
+
+
+def fast_math_enabled() -> bool:
+    """Whether the current Taichi program compiles with fast_math."""
+    return bool(_state["key"][2]) if _state else default_fast_math()
 
 
 def cpu_threads() -> int:

@@ -233,7 +233,8 @@ def bench(
     if as_json:
         sys.stdout.write(json.dumps(res) + "\n")
         return
-    typer.echo(f"arch {res['arch']} {res['precision']}, {res['flops_per_step']:.0f} flop per sample-step")
+    fp = "fast math" if res["fast_math"] else "strict IEEE"
+    typer.echo(f"arch {res['arch']} {res['precision']} ({fp}), {res['flops_per_step']:.0f} flop per sample-step")
     for r in res["results"]:
         typer.echo(f"  batch {r['batch']:6d}: taichi {r['taichi_sample_steps_per_s']:.3e} sample-steps/s "
                    f"({r['taichi_GFLOP_per_s']:.2f} GFLOP/s), numpy {r['numpy_sample_steps_per_s']:.3e}, "

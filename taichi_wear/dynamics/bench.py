@@ -113,7 +113,7 @@ def compile_times() -> dict:
 
 def run_bench(batches=(1, 64, 1024, 8192), arch: str = "cpu", precision: str = "f64",
               with_compile: bool = True) -> dict:
-    from ..backend import cpu_threads, init
+    from ..backend import cpu_threads, fast_math_enabled, init
 
     init(arch)
     p = _problem(1)
@@ -125,7 +125,8 @@ def run_bench(batches=(1, 64, 1024, 8192), arch: str = "cpu", precision: str = "
         np_rate = time_numpy(B)
         rows.append({"batch": B, "taichi_sample_steps_per_s": ti_rate, "numpy_sample_steps_per_s": np_rate,
                      "speedup": ti_rate / np_rate, "taichi_GFLOP_per_s": ti_rate * flops / 1e9})
-    out = {"arch": arch, "precision": precision, "flops_per_step": flops, "threads": cpu_threads(),
+    out = {"arch": arch, "precision": precision, "fast_math": fast_math_enabled(), "flops_per_step": flops,
+           "threads": cpu_threads(),
            "results": rows}
     if with_compile and arch == "cpu":
         out["compile"] = compile_times()

@@ -258,7 +258,8 @@ class DynamicsProblem:
         """Integrate ``n_periods`` mesh periods, recording the last ``record_periods``.
 
         ``samples`` (indices or a boolean mask) integrates only those samples; the others
-        keep their state and get NaN statistics (finished samples of a wear campaign).
+        keep their state and get NaN statistics (finished samples of a wear campaign; the
+        batch clock ``t`` advances for all).
 
         With ``wear_m`` [B, 4, n_prof] (the current flank wear, for the worn radii of
         curvature) the contact-pressure and sliding integrals of every flank point over the
