@@ -43,15 +43,15 @@ class NumpyDynamics:
         w_rel = par[0, 1] * (1 - 1 / self.ratio)
         pitch = info[self.mt, 2]
         pos = np.mod(self.xi0 + self.rs * w_rel * t, pitch)
-        slots = np.arange(3)
-        rho = info[self.mt, 0][:, None] + pos[:, None] + slots[None, :] * pitch[:, None]  # [2N, 3]
+        slots = np.arange(int(info[:, 3].max()))  # the pair slots the kernel evaluates
+        rho = info[self.mt, 0][:, None] + pos[:, None] + slots[None, :] * pitch[:, None]  # [2N, S]
         inpath = (slots[None, :] < info[self.mt, 3][:, None]) & (rho <= info[self.mt, 1][:, None])
         n = self.tab_k.shape[2]
         idx = (rho - info[self.mt, 4][:, None]) / info[self.mt, 5][:, None]
         i0 = np.minimum(idx.astype(int), n - 2)
         f = np.minimum(idx - i0, 1.0)
         mt = self.mt[:, None]
-        k = (1 - f) * self.tab_k[:, mt, i0] + f * self.tab_k[:, mt, i0 + 1]  # [B, 2N, 3]
+        k = (1 - f) * self.tab_k[:, mt, i0] + f * self.tab_k[:, mt, i0 + 1]  # [B, 2N, S]
         e = (1 - f) * self.tab_e[:, mt, i0] + f * self.tab_e[:, mt, i0 + 1]
         k = np.where(inpath, k, 0.0)
         active = inpath & (delta[..., None] > e)
