@@ -108,6 +108,13 @@ def integrator(real_name: str = "f64"):
         return J, G0, G1
 
     @ti.func
+    def planet_bearing_deflection(x, p: ti.template(), c, s):
+        """Radial and tangential deflection [m] (or its rate, for x = velocities) of the
+        bearing of the planet whose DOF start at p, between the carrier (x[6:9]) and the
+        planet, planet angle psi with (c, s) = cos, sin psi (Lin & Parker 1999)."""
+        return x[6] * c + x[7] * s - x[p], -x[6] * s + x[7] * c - x[p + 1] + x[8]
+
+    @ti.func
     def contacts(N: ti.template(), S: ti.template(), b, t, roll_speed, minfo, xi0, tab: ti.template()):
         """Nominal roll rho [m], stiffness k [N/m] (zero out of contact) and profile error e [m]
         of the S pair slots of every mesh at time t [s], each [2N, S].  They depend on time
@@ -147,10 +154,8 @@ def integrator(real_name: str = "f64"):
             p = ti.static(9 + 3 * n)
             c = mcs[2 * N + n, 0]
             s = mcs[2 * N + n, 1]
-            dz = q[6] * c + q[7] * s - q[p]
-            de = -q[6] * s + q[7] * c - q[p + 1] + q[8]
-            vz = v[6] * c + v[7] * s - v[p]
-            ve = -v[6] * s + v[7] * c - v[p + 1] + v[8]
+            dz, de = planet_bearing_deflection(q, p, c, s)
+            vz, ve = planet_bearing_deflection(v, p, c, s)
             fz = kp * dz + cp * vz
             fe = kp * de + cp * ve
             Q[p] += fz
@@ -259,10 +264,7 @@ def integrator(real_name: str = "f64"):
             p_bear += cb[j] * v[j] * v[j]
         for n in ti.static(range(N)):
             p = ti.static(9 + 3 * n)
-            c = mcs[2 * N + n, 0]
-            s = mcs[2 * N + n, 1]
-            vz = v[6] * c + v[7] * s - v[p]
-            ve = -v[6] * s + v[7] * c - v[p + 1] + v[8]
+            vz, ve = planet_bearing_deflection(v, p, mcs[2 * N + n, 0], mcs[2 * N + n, 1])
             p_bear += geo[G_CP] * (vz * vz + ve * ve)
         rec[nch + E_DAMP] = diag[6 * N + 1] + p_bear
         if ti.static(wear):
