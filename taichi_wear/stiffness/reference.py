@@ -11,9 +11,8 @@ carries the moment M = cos(gamma) |X - X_c| - sin(gamma) (h_c - e_c)  (Eq. 10), 
 
 with t = 2h - e_contact - e_back the worn section thickness [m] (the paper's h_alpha) and
 h_c - e_c the worn half thickness at the contact.  The involute part is integrated in the
-profile pressure angle alpha, X = r_b cos(beta)/cos(alpha), h = r_b sin(beta)/cos(alpha),
-dX/dalpha = r_b tan(alpha) cos(beta -/+ alpha)/cos^2(alpha) (external/internal), by
-Gauss-Legendre quadrature.
+profile pressure angle alpha by Gauss-Legendre quadrature; its geometry, which wear does not
+change, is :func:`taichi_wear.stiffness.tooth.beam_sections`, shared with the kernels.
 """
 
 from __future__ import annotations
@@ -21,8 +20,9 @@ from __future__ import annotations
 import numpy as np
 
 from . import sainsot
-from .tooth import (P_A2, P_ALPHA_ROOT, P_FL, P_FQ, P_HAS_FILLET, P_INTERNAL, P_RB, P_RF,
-                    P_ROOT_HALF, P_ROOT_LEN, P_SF, P_X_ROOT)
+from .tooth import (C_COS_G, C_HC, C_SIN_G, C_TAN_G, C_XC, P_FL, P_FQ, P_HAS_FILLET, P_INTERNAL,
+                    P_RF, P_ROOT_HALF, P_ROOT_LEN, P_SF, P_X_ROOT, S_H, S_ROLL, S_WEIGHT, S_X,
+                    beam_sections)
 
 TERMS = ("bending", "shear", "axial", "fillet")
 
@@ -49,41 +49,26 @@ def tooth_compliances(par, roll_m, wear_m, flank_grid, contact_flank, back_flank
     back_flank = -1 for none.  Returns [B, n_s, 4].
     """
     E, G, B = youngs_modulus_Pa, shear_modulus_Pa, face_width_m
-    rb, a2 = par[P_RB], par[P_A2]
     internal = par[P_INTERNAL] > 0.5
-    sgn = 1.0 if internal else -1.0  # beta = a2 + sgn inv(alpha)
 
     def wear(flank, rho):
         if flank < 0:
             return np.zeros(wear_m.shape[:1] + rho.shape[1:])
         return flank_wear_at(wear_m[:, flank], flank_grid[flank, 0], flank_grid[flank, 1], rho)
 
+    contact, sec = beam_sections(par, roll_m, nodes, weights)  # wear-independent geometry
+    Xc, cg, sg = contact[None, :, C_XC], contact[None, :, C_COS_G], contact[None, :, C_SIN_G]
     rc = np.asarray(roll_m, dtype=float)[None, :]  # [1, n_s]
-    ac = np.arctan(rc / rb)
-    bc = a2 + sgn * (np.tan(ac) - ac)
-    Xc = rb * np.cos(bc) / np.cos(ac)
-    hc = rb * np.sin(bc) / np.cos(ac)
-    ecc = wear(contact_flank, rc)  # [B, n_s]
-    gamma = ac + sgn * bc  # load angle: external alpha_c - beta_c, internal alpha_c + beta_c
-    cg, sg = np.cos(gamma), np.sin(gamma)
-    lever = hc - ecc  # [B, n_s]
-
-    lo, hi = (ac, par[P_ALPHA_ROOT]) if internal else (par[P_ALPHA_ROOT], ac)
-    span = (hi - lo)[..., None]  # [1, n_s, 1]
-    al = lo[..., None] + span * nodes  # [1, n_s, nq]
-    be = a2 + sgn * (np.tan(al) - al)
-    X = rb * np.cos(be) / np.cos(al)
-    h = rb * np.sin(be) / np.cos(al)
-    J = rb * np.tan(al) * np.cos(be + sgn * al) / np.cos(al) ** 2
-    rho = rb * np.tan(al)
-    t = 2 * h - wear(contact_flank, rho) - wear(back_flank, rho)  # [B, n_s, nq]
+    lever = contact[None, :, C_HC] - wear(contact_flank, rc)  # worn half thickness at the contact [B, n_s]
+    X, rho, wq = sec[None, ..., S_X], sec[None, ..., S_ROLL], sec[None, ..., S_WEIGHT]
+    t = 2 * sec[None, ..., S_H] - wear(contact_flank, rho) - wear(back_flank, rho)  # [B, n_s, nq]
     arm = (X - Xc[..., None]) if internal else (Xc[..., None] - X)
     M = cg[..., None] * arm - sg[..., None] * lever[..., None]
-    wq = span * weights * J
+    dx_t = np.sum(wq / t, axis=-1)  # int dX / t, shared by shear and axial
     out = np.zeros(wear_m.shape[:1] + rc.shape[1:] + (4,))
     out[..., 0] = np.sum(12 * M**2 / (E * B * t**3) * wq, axis=-1)
-    out[..., 1] = np.sum(1.2 * (cg**2)[..., None] / (G * B * t) * wq, axis=-1)
-    out[..., 2] = np.sum((sg**2)[..., None] / (E * B * t) * wq, axis=-1)
+    out[..., 1] = 1.2 * cg**2 / (G * B) * dx_t
+    out[..., 2] = sg**2 / (E * B) * dx_t
 
     if par[P_ROOT_LEN] > 0:  # straight part between root and base circle (Eqs. 11-13, 2nd integrals)
         x = par[P_X_ROOT] + par[P_ROOT_LEN] * nodes  # [nq]
@@ -95,6 +80,7 @@ def tooth_compliances(par, roll_m, wear_m, flank_grid, contact_flank, back_flank
         out[..., 2] += sg**2 / (E * B * t0) * par[P_ROOT_LEN]
 
     if par[P_HAS_FILLET] > 0.5:
-        u_f = Xc - lever * np.tan(gamma) - par[P_RF]
-        out[..., 3] = sainsot.compliance_m_per_N(u_f, par[P_SF], gamma, par[P_FL:P_FQ + 1], E, B)
+        u_f = Xc - lever * contact[None, :, C_TAN_G] - par[P_RF]
+        out[..., 3] = sainsot.compliance_m_per_N(u_f, par[P_SF], cg, contact[None, :, C_TAN_G],
+                                                 par[P_FL:P_FQ + 1], E, B)
     return out

@@ -30,10 +30,10 @@ def lmpq(h_fi: float, theta_f_rad: float) -> tuple[float, float, float, float]:
     return tuple(float(v) for v in COEFFICIENTS @ basis)
 
 
-def compliance_m_per_N(u_f_m, s_f_m, load_angle_rad, coeffs, youngs_modulus_Pa, face_width_m):
-    """1/k_f = cos^2(g)/(E B) [L* (u_f/S_f)^2 + M* (u_f/S_f) + P* (1 + Q* tan^2 g)] (Eq. 15)."""
+def compliance_m_per_N(u_f_m, s_f_m, cos_load_angle, tan_load_angle, coeffs, youngs_modulus_Pa, face_width_m):
+    """1/k_f = cos^2(g)/(E B) [L* (u_f/S_f)^2 + M* (u_f/S_f) + P* (1 + Q* tan^2 g)] (Eq. 15),
+    g the load angle, given by its cosine and tangent."""
     L, M, P, Q = coeffs
     r = u_f_m / s_f_m
-    c = np.cos(load_angle_rad)
-    return c * c / (youngs_modulus_Pa * face_width_m) * (
-        L * r * r + M * r + P * (1 + Q * np.tan(load_angle_rad) ** 2))
+    c = cos_load_angle
+    return c * c / (youngs_modulus_Pa * face_width_m) * (L * r * r + M * r + P * (1 + Q * tan_load_angle**2))

@@ -55,6 +55,48 @@ def tooth_parameters(tooth: Tooth) -> np.ndarray:
     return p
 
 
+# Columns of the wear-independent beam geometry of :func:`beam_sections`
+C_XC, C_HC, C_COS_G, C_SIN_G, C_TAN_G = range(5)  # per contact
+N_CONTACT = 5
+S_X, S_H, S_ROLL, S_WEIGHT = range(4)  # per quadrature node of the involute part
+N_SECTION = 4
+
+
+def beam_sections(par: np.ndarray, roll_m, nodes: np.ndarray, weights: np.ndarray):
+    """Geometry of one tooth's beam (constants ``par``) loaded at contact rolls ``roll_m``
+    [n_s] (m).  None of it depends on wear, so it is computed once per table of contacts
+    and shared by a whole batch of wear states (the kernels then do no trigonometry).
+
+    Contact (paper Eqs. 9-14): pressure angle alpha_c = atan(rho_c / r_b), half angle
+    beta_c = a2 -/+ inv(alpha_c) (external/internal), centre-line coordinate
+    X_c = r_b cos(beta_c)/cos(alpha_c), half thickness h_c = r_b sin(beta_c)/cos(alpha_c),
+    load angle gamma = alpha_c -/+ beta_c.  Involute sections, Gauss-Legendre in alpha from
+    the root to the contact (internal: contact to root): X = r_b cos(beta)/cos(alpha),
+    h = r_b sin(beta)/cos(alpha), flank roll rho = r_b tan(alpha), and the weight
+    span w_q dX/dalpha with dX/dalpha = r_b tan(alpha) cos(beta -/+ alpha)/cos^2(alpha).
+
+    Returns contact [n_s, N_CONTACT] (X_c m, h_c m, cos, sin, tan gamma) and sections
+    [n_s, nq, N_SECTION] (X m, h m, rho m, weight m).
+    """
+    rb, a2 = par[P_RB], par[P_A2]
+    internal = par[P_INTERNAL] > 0.5
+    sgn = 1.0 if internal else -1.0  # beta = a2 + sgn inv(alpha)
+    rc = np.atleast_1d(np.asarray(roll_m, dtype=float))
+    ac = np.arctan(rc / rb)
+    bc = a2 + sgn * (np.tan(ac) - ac)
+    gamma = ac + sgn * bc  # external alpha_c - beta_c, internal alpha_c + beta_c
+    contact = np.stack([rb * np.cos(bc) / np.cos(ac), rb * np.sin(bc) / np.cos(ac),
+                        np.cos(gamma), np.sin(gamma), np.tan(gamma)], axis=-1)
+    lo, hi = (ac, np.full_like(ac, par[P_ALPHA_ROOT])) if internal else (np.full_like(ac, par[P_ALPHA_ROOT]), ac)
+    span = (hi - lo)[:, None]
+    al = lo[:, None] + span * nodes  # [n_s, nq]
+    be = a2 + sgn * (np.tan(al) - al)
+    jac = rb * np.tan(al) * np.cos(be + sgn * al) / np.cos(al) ** 2
+    sections = np.stack([rb * np.cos(be) / np.cos(al), rb * np.sin(be) / np.cos(al), rb * np.tan(al),
+                         span * weights * jac], axis=-1)
+    return contact, sections
+
+
 def hertz_stiffness_N_per_m(youngs_modulus_Pa: float, poisson_ratio: float, face_width_m: float) -> float:
     """k_h = pi E B / (4 (1 - nu^2)), paper Eq. 8 (Yang & Lin 1987): independent of position."""
     return math.pi * youngs_modulus_Pa * face_width_m / (4 * (1 - poisson_ratio**2))

@@ -15,7 +15,7 @@ import numpy as np
 
 from ..geometry import N_FLANKS, Mesh, PlanetaryGeometry
 from . import load_sharing, reference
-from .tooth import gauss_legendre, hertz_stiffness_N_per_m, tooth_parameters
+from .tooth import beam_sections, gauss_legendre, hertz_stiffness_N_per_m, tooth_parameters
 
 DEFAULT_POSITIONS = 200  # mesh positions per base pitch
 DEFAULT_QUADRATURE = 32  # Gauss points per integral (convergence: tests/test_stiffness.py)
@@ -67,9 +67,12 @@ def _compliances(geo, material, mesh: Mesh, rolls, wear_m, n_quadrature, backend
         from .kernels import kernel_tooth_compliances
 
         ensure_init()
+        beams = [beam_sections(par[k], rolls[:, k], nodes, weights) for k in range(2)]
+        contact = np.ascontiguousarray(np.stack([c for c, _ in beams], axis=1))  # [n_s, 2, N_CONTACT]
+        section = np.ascontiguousarray(np.stack([s for _, s in beams], axis=1))  # [n_s, 2, nq, N_SECTION]
         out = np.zeros((wear_m.shape[0], rolls.shape[0], 2, 4))
-        kernel_tooth_compliances(par, np.ascontiguousarray(rolls), flanks, wear_m, grid, nodes,
-                                 weights, E, G, B, out)
+        kernel_tooth_compliances(par, contact, section, np.ascontiguousarray(rolls), flanks, wear_m, grid,
+                                 nodes, weights, E, G, B, out)
         return out
     if backend == "numpy":
         return np.stack([
