@@ -3,13 +3,15 @@
 Taichi prints a banner on import and on ``ti.init`` to stdout; both are sent to stderr here
 so that ``--json`` output stays parseable.  The offline cache stays on (warm starts ~1 s).
 
-Floating point: ``fast_math`` is on by default.  It lets LLVM fuse multiply-adds and
-reorder arithmetic within a sample, which makes the dynamics kernel 1.8x faster on an
-AVX-512 Xeon (``taichi-wear bench``); results change at the level of the last bits, and
-stay bitwise independent of batch size, position in the batch and thread count (each
-sample runs the same compiled code, tests/test_dynamics.py).  ``TAICHI_WEAR_STRICT_FP=1``
-(or ``init(fast_math=False)``) gives strict IEEE arithmetic: no fused multiply-adds, no
-reordering.
+Floating point: ``fast_math`` is on by default.  It lets Taichi's and LLVM's optimisers
+simplify and reorder floating-point expressions within a sample, which makes the dynamics
+kernel 1.8x faster on an AVX-512 Xeon (``taichi-wear bench``); results change at the level
+of the last bits, and stay bitwise independent of batch size, position in the batch and
+thread count (each sample runs the same compiled code, tests/test_dynamics.py).  It does
+not give fused multiply-adds: Taichi 1.7's CPU JIT passes the fast-math options to the
+IR optimiser only and generates code with LLVM's default target options, and the dynamics
+kernel's machine code holds no FMA instruction (checked by disassembly, README).
+``TAICHI_WEAR_STRICT_FP=1`` (or ``init(fast_math=False)``) gives strict IEEE arithmetic.
 """
 
 from __future__ import annotations

@@ -18,7 +18,7 @@ are selects, not branches; the pair stiffness is looked up twice per step, not f
 (``contacts``); products with the structural zeros of the mesh rows are left out at compile
 time; the samples are spread over at least 512 iterations per thread, Taichi's smallest
 CPU block, so that a batch of 64 uses every core; and Taichi's fast_math (``backend``) lets
-LLVM fuse multiply-adds within a sample (1.8x).
+the optimisers simplify floating-point expressions within a sample (1.8x).
 """
 
 import functools
@@ -274,9 +274,20 @@ def integrator(real_name: str = "f64"):
         return rec
 
     @ti.func
-    def half_disc_area(u):
-        """int_0^u sqrt(1 - x^2) dx for |u| <= 1."""
-        return 0.5 * (u * ti.sqrt(ti.max(1.0 - u * u, 0.0)) + ti.asin(u))
+    def half_disc_strip(u1, u2):
+        """int_u1^u2 sqrt(1 - x^2) dx for -1 <= u1 <= u2 <= 1, with one arcsine:
+        asin u2 - asin u1 = asin(u2 c1 - u1 c2), c = sqrt(1 - u^2), which holds when
+        u1 u2 >= 0 or u1^2 + u2^2 <= 1 (always, for a time step short against the contact
+        zone; two arcsines otherwise).  The difference form also avoids the cancellation
+        of two nearly equal areas."""
+        c1 = ti.sqrt(ti.max(1.0 - u1 * u1, 0.0))
+        c2 = ti.sqrt(ti.max(1.0 - u2 * u2, 0.0))
+        d_asin = 0.0
+        if u1 * u2 >= 0.0 or u1 * u1 + u2 * u2 <= 1.0:
+            d_asin = ti.asin(ti.min(ti.max(u2 * c1 - u1 * c2, -1.0), 1.0))
+        else:
+            d_asin = ti.asin(u2) - ti.asin(u1)
+        return 0.5 * (u2 * c2 - u1 * c1 + d_asin)
 
     @ti.func
     def accumulate_flank(wgrid: ti.template(), wacc: ti.template(), b, flank,
@@ -292,24 +303,29 @@ def integrator(real_name: str = "f64"):
         h = a r_b / rho_j the half-width in roll distance at the point (ds = rho / r_b drho).
         Per point: int p dt, int dt, int |v_slide| dt, passes, p0 x passes,
         int p |v_slide| dt.  Each sample belongs to one thread: the sums are plain loads and
-        stores (``+=`` on a global would be an atomic, a locked compare-and-swap loop)."""
+        stores (``+=`` on a global would be an atomic, a locked compare-and-swap loop).
+        One division per point: the rest are products with reciprocals taken per call."""
         n = wacc.shape[2]
         x0 = wgrid[flank, 0]
-        dx = wgrid[flank, 1]
-        h = a * r_b / rho_g
+        inv_dx = 1.0 / wgrid[flank, 1]
+        a_rb = a * r_b
+        inv_a_rb = 1.0 / a_rb
+        inv_v = 1.0 / roll_speed
+        h = a_rb / rho_g
         half_step = 0.5 * roll_speed * dt
         # candidate points (2 h covers the half-width at any point of the zone for h << rho)
-        j_lo = ti.max(int(ti.ceil((rho_g - 2.0 * h - half_step - x0) / dx)), 0)
-        j_hi = ti.min(int(ti.floor((rho_g + 2.0 * h + half_step - x0) / dx)), n - 1)
+        j_lo = ti.max(int(ti.ceil((rho_g - 2.0 * h - half_step - x0) * inv_dx)), 0)
+        j_hi = ti.min(int(ti.floor((rho_g + 2.0 * h + half_step - x0) * inv_dx)), n - 1)
         for j in range(j_lo, j_hi + 1):
-            x = x0 + j * dx
-            hj = a * r_b / x  # half-width in roll at the point itself
+            x = x0 + j * wgrid[flank, 1]
+            inv_hj = x * inv_a_rb  # 1 / half-width in roll at the point itself
             d = x - rho_g
-            u1 = ti.max((d - half_step) / hj, -1.0)
-            u2 = ti.min((d + half_step) / hj, 1.0)
+            u1 = ti.max((d - half_step) * inv_hj, -1.0)
+            u2 = ti.min((d + half_step) * inv_hj, 1.0)
             if u2 > u1:
-                t_in = (u2 - u1) * hj / roll_speed
-                p_dt = p0 * (half_disc_area(u2) - half_disc_area(u1)) * hj / roll_speed
+                hj_v = a_rb / x * inv_v
+                t_in = (u2 - u1) * hj_v
+                p_dt = p0 * half_disc_strip(u1, u2) * hj_v
                 passes = 0.5 * (u2 - u1)
                 wacc[b, flank, j, 0] = wacc[b, flank, j, 0] + p_dt
                 wacc[b, flank, j, 1] = wacc[b, flank, j, 1] + t_in
