@@ -88,6 +88,20 @@ def cpu_threads() -> int:
     return (_state.get("key") or (None, None))[1] or os.cpu_count() or 1
 
 
+@ti.kernel
+def _noop():
+    pass
+
+
+def materialize() -> None:
+    """Finish Taichi's program set-up on the calling thread.  Taichi 1.7 builds its runtime
+    when the process's first kernel is compiled and asserts that this happens on the thread
+    that called ``ti.init`` (``llvm_context.cpp: add_struct_module``); a Dask worker
+    initialises on one thread and runs tasks on others, so its plugin calls this right
+    after :func:`init`.  Later kernels compile on any thread."""
+    _noop()
+
+
 def ensure_init() -> None:
     """Initialise on the CPU with default settings unless already initialised."""
     if not _state:

@@ -60,3 +60,22 @@ def test_worker_killed_mid_campaign(tmp_path, single):
     assert result["m"]["status"] == "complete"
     got = pd.read_parquet(tmp_path / "out" / "small" / "samples.parquet")
     pd.testing.assert_frame_equal(single, got, check_exact=True)
+
+
+def test_first_kernel_of_a_worker_compiles_in_its_task_thread():
+    """Taichi 1.7 builds its runtime with a process's first kernel and asserts that this
+    happens on the thread that called ti.init; a Dask worker runs tasks on other threads.
+    The worker plugin completes the set-up on its own thread, so a task's first kernel
+    works at the first try (without it, every worker's first shard failed and was retried)."""
+    from distributed import Client, LocalCluster
+
+    from taichi_wear.campaign.distributed import TaichiWorkerPlugin
+    from taichi_wear.dynamics.simulate import mesh_tables
+    from taichi_wear.gearset import load_gearset
+
+    gs = load_gearset("chen2023")
+    with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
+            Client(cluster) as client:
+        client.register_plugin(TaichiWorkerPlugin("cpu"))
+        tables = client.submit(mesh_tables, gs, retries=0, pure=False).result(timeout=300)
+    assert tables.k_N_per_m.shape[0] == 1 and (tables.k_N_per_m > 0).any()

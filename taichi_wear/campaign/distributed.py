@@ -41,9 +41,10 @@ class TaichiWorkerPlugin(_WorkerPlugin):
         self.arch = arch
 
     def setup(self, worker):
-        from ..backend import init
+        from ..backend import init, materialize
 
         init(self.arch, threads=worker.state.nthreads)
+        materialize()  # on this thread, not the task threads (backend.materialize)
 
     def teardown(self, worker):  # pragma: no cover
         pass
