@@ -22,6 +22,9 @@ the optimisers simplify floating-point expressions within a sample (1.8x).
 """
 
 import functools
+import math
+
+import numpy as np
 
 from ..backend import ti
 from ..stiffness.kernels import func_flank_wear
@@ -37,6 +40,23 @@ N_STATS = 4  # sum, sum of squares, min, max
 N_HARM = 5
 # energy integrals
 E_IN, E_OUT, E_FRIC, E_DAMP = range(4)
+# Hertz contact constants of the wear integrals (``hertz_constants``)
+W_L_SP, W_L_RP, W_HALF_WIDTH, W_PEAK = range(4)
+
+
+def hertz_constants(effective_modulus_Pa: float, face_width_m: float, line_sp_m: float, line_rp_m: float):
+    """[4]: lengths of the lines of action (m) and the constants of the Hertz line contact
+    (paper Eq. 18; Johnson, Contact Mechanics, 1985, Sec. 4.3): half-width
+    a = sqrt(W_HALF_WIDTH F R) with W_HALF_WIDTH = 4 / (pi E* B) [m/N], peak pressure
+    p0 = W_PEAK F / a with W_PEAK = 2 / (pi B) [1/m]."""
+    return [line_sp_m, line_rp_m, 4.0 / (math.pi * effective_modulus_Pa * face_width_m), 2.0 / (math.pi * face_width_m)]
+
+
+def kernel_flank_grid(grid):
+    """[4, 3]: first roll, spacing (m) and inverse spacing (1/m) of each flank's wear grid
+    (``stiffness.tvms.flank_grid`` plus the reciprocal the kernels use)."""
+    grid = np.asarray(grid, dtype=float)
+    return np.ascontiguousarray(np.column_stack([grid[:, :2], 1.0 / grid[:, 1]]))
 
 
 def n_channels(n_planets: int) -> int:
@@ -291,12 +311,12 @@ def integrator(real_name: str = "f64"):
 
     @ti.func
     def accumulate_flank(wgrid: ti.template(), wacc: ti.template(), b, flank,
-                         rho_g, r_b, a, p0, vs_abs, roll_speed, dt):
+                         rho_g, r_b, a, p0, vs_abs, half_step, inv_v):
         """Add one time step of a contact of half-width a [m] and peak pressure p0 [Pa],
-        centred at roll rho_g [m] of ``flank`` and moving along it at ``roll_speed`` [m/s],
+        centred at roll rho_g [m] of ``flank`` and moving along it at V = 1 / inv_v [m/s],
         to every flank grid point it covers (improved Archard model, paper Sec. 2.3, Fig. 4).
 
-        Over the step [t - dt/2, t + dt/2] the centre moves linearly, so each point's
+        Over the step [t - dt/2, t + dt/2] (half_step = V dt / 2) the centre moves linearly, so each point's
         normalised position u in the Hertz zone sweeps an interval [u1, u2] and the
         integrals are exact: time in contact (u2 - u1) h / V, passes (u2 - u1) / 2,
         int p dt = p0 (A(u2) - A(u1)) h / V with A the area under sqrt(1 - u^2),
@@ -304,15 +324,14 @@ def integrator(real_name: str = "f64"):
         Per point: int p dt, int dt, int |v_slide| dt, passes, p0 x passes,
         int p |v_slide| dt.  Each sample belongs to one thread: the sums are plain loads and
         stores (``+=`` on a global would be an atomic, a locked compare-and-swap loop).
-        One division per point: the rest are products with reciprocals taken per call."""
+        One division per point: the rest are products with reciprocals (``wgrid`` [4, 3]
+        holds 1 / spacing, ``kernel_flank_grid``)."""
         n = wacc.shape[2]
         x0 = wgrid[flank, 0]
-        inv_dx = 1.0 / wgrid[flank, 1]
+        inv_dx = wgrid[flank, 2]
         a_rb = a * r_b
         inv_a_rb = 1.0 / a_rb
-        inv_v = 1.0 / roll_speed
         h = a_rb / rho_g
-        half_step = 0.5 * roll_speed * dt
         # candidate points (2 h covers the half-width at any point of the zone for h << rho)
         j_lo = ti.max(int(ti.ceil((rho_g - 2.0 * h - half_step - x0) * inv_dx)), 0)
         j_hi = ti.min(int(ti.floor((rho_g + 2.0 * h + half_step - x0) * inv_dx)), n - 1)
@@ -338,11 +357,12 @@ def integrator(real_name: str = "f64"):
     def kernel_contact_history(hist: arr(2), flank: ti.template(), r_b: real, roll_speed: real, dt: real,
                                wgrid: arr(2), wacc: arr(4)):
         """Wear integrals of one flank from a contact history [n_t, 4]: centre roll (m),
-        half-width (m), peak pressure (Pa), |v_slide| (m/s) at steps dt apart (sample 0)."""
+        half-width (m), peak pressure (Pa), |v_slide| (m/s) at steps dt apart (sample 0);
+        ``wgrid`` as ``kernel_flank_grid``."""
         for _ in range(1):
             for k in range(hist.shape[0]):
                 accumulate_flank(wgrid, wacc, 0, flank, hist[k, 0], r_b, hist[k, 1], hist[k, 2], hist[k, 3],
-                                 roll_speed, dt)
+                                 0.5 * roll_speed * dt, 1.0 / roll_speed)
 
     @ti.func
     def record(N: ti.template(), S: ti.template(), wear: ti.template(), b, r, rec, cs1, sn1, dt,
@@ -383,6 +403,8 @@ def integrator(real_name: str = "f64"):
             for m in ti.static(range(2 * N)):
                 for k in ti.static(range(3 * S * m, 3 * S * (m + 1))):
                     scratch[b, k] = rec[nch + 4 + k]
+            half_step = 0.5 * roll_speed * dt
+            inv_v = 1.0 / roll_speed
             for k in range(2 * N * S):  # pair slot k = S m + i of mesh m
                 fi = scratch[b, 3 * k + 1]
                 if fi > 0.0:
@@ -391,17 +413,17 @@ def integrator(real_name: str = "f64"):
                     vs_abs = ti.abs(scratch[b, 3 * k + 2])
                     # gear 1: sun (flank 0, convex) or ring (flank 3, concave);
                     # gear 2: the planet's flank 1 or 2
-                    f1, f2, sgn, line, r_b1 = 0, 1, 1.0, wpar[2], geo[G_RS]
+                    f1, f2, sgn, line, r_b1 = 0, 1, 1.0, wpar[W_L_SP], geo[G_RS]
                     if m >= N:
-                        f1, f2, sgn, line, r_b1 = 3, 2, -1.0, wpar[3], geo[G_RR]
+                        f1, f2, sgn, line, r_b1 = 3, 2, -1.0, wpar[W_L_RP], geo[G_RR]
                     rho2 = sgn * (line - rho1)
                     r1 = rho1 - sgn * func_flank_wear(wprof, wgrid, b, f1, rho1)
                     r2 = rho2 - func_flank_wear(wprof, wgrid, b, f2, rho2)
-                    R = 1.0 / (sgn / r1 + 1.0 / r2)  # Eq. 18, worn radii
-                    hw = ti.sqrt(4.0 * fi * R / (3.141592653589793 * wpar[1] * wpar[0]))  # Hertz half-width
-                    p0 = 2.0 * fi / (3.141592653589793 * hw * wpar[1])
-                    accumulate_flank(wgrid, wacc, b, f1, rho1, r_b1, hw, p0, vs_abs, roll_speed, dt)
-                    accumulate_flank(wgrid, wacc, b, f2, rho2, geo[G_RP], hw, p0, vs_abs, roll_speed, dt)
+                    R = r1 * r2 / (sgn * r2 + r1)  # Eq. 18, worn radii: 1/R = sgn/r1 + 1/r2
+                    hw = ti.sqrt(wpar[W_HALF_WIDTH] * fi * R)  # Hertz half-width
+                    p0 = wpar[W_PEAK] * fi / hw
+                    accumulate_flank(wgrid, wacc, b, f1, rho1, r_b1, hw, p0, vs_abs, half_step, inv_v)
+                    accumulate_flank(wgrid, wacc, b, f2, rho2, geo[G_RP], hw, p0, vs_abs, half_step, inv_v)
 
     @ti.kernel
     def kernel_rk4(
@@ -421,8 +443,8 @@ def integrator(real_name: str = "f64"):
         energy: arr(2),                        # [B, 4] work integrals (J)
         series: arr(3),                        # [B, n_series, n_ch]; n_series 0 or >= recorded steps
         wprof: arr(3),                         # [B, 4, n_prof] flank wear (m), for worn radii
-        wgrid: arr(2),                         # [4, 2] flank roll0, droll (m)
-        wpar: arr(1),                          # E* (Pa), face width (m), L_sp, L_rp (m)
+        wgrid: arr(2),                         # [4, 3] flank roll0, droll (m), 1/droll (kernel_flank_grid)
+        wpar: arr(1),                          # [4] hertz_constants
         wacc: arr(4),                          # [B, 4, n_prof, 6] wear integrals (see accumulate_flank)
         scratch: arr(2),                       # [B, 6 N S] pair contacts of one instant (wear)
         todo: ti.types.ndarray(dtype=ti.i32, ndim=1),  # the samples to integrate (the others are left as they are)

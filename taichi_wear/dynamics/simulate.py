@@ -291,16 +291,17 @@ class DynamicsProblem:
             from ..geometry import PlanetaryGeometry
             from ..stiffness.tvms import flank_grid
             from ..wear.archard import effective_modulus_Pa
+            from .kernels import hertz_constants, kernel_flank_grid
 
             geo = PlanetaryGeometry.from_gearset(self.gs)
             wprof = np.ascontiguousarray(wear_m, dt_)
-            wgrid = flank_grid(geo, wprof.shape[2])
+            wgrid = kernel_flank_grid(flank_grid(geo, wprof.shape[2]))
             mat = self.gs.material
-            wpar = np.array([effective_modulus_Pa(mat.youngs_modulus_Pa, mat.poisson_ratio), geo.face_width_m,
-                             geo.sp.line_of_action_m, geo.rp.line_of_action_m])
+            wpar = np.array(hertz_constants(effective_modulus_Pa(mat.youngs_modulus_Pa, mat.poisson_ratio),
+                                            geo.face_width_m, geo.sp.line_of_action_m, geo.rp.line_of_action_m))
             wacc = np.zeros(wprof.shape + (6,), dt_)
         else:
-            wprof, wgrid, wpar, wacc = (np.zeros((B, 4, 2), dt_), np.zeros((4, 2), dt_),
+            wprof, wgrid, wpar, wacc = (np.zeros((B, 4, 2), dt_), np.ones((4, 3), dt_),
                                         np.zeros(4, dt_), np.zeros((B, 4, 2, 6), dt_))
         kb = m.bearing_k.ravel()
         cb = m.bearing_c.ravel()

@@ -79,12 +79,12 @@ def integrals_from_history(history: np.ndarray, flank: int, base_radius_m: float
     [n_t, 4] (centre roll m, half-width m, peak pressure Pa, |v_slide| m/s) sampled every
     ``dt_s``, by the same kernel function the dynamics uses."""
     from ..backend import ensure_init
-    from ..dynamics.kernels import integrator
+    from ..dynamics.kernels import integrator, kernel_flank_grid
 
     ensure_init()
     wacc = np.zeros((1, N_FLANKS, n_profile, 6))
     integrator("f64")[1](np.ascontiguousarray(history, dtype=np.float64), flank, base_radius_m,
-                         roll_speed_m_per_s, dt_s, np.ascontiguousarray(grid), wacc)
+                         roll_speed_m_per_s, dt_s, kernel_flank_grid(grid), wacc)
     return wacc
 
 
