@@ -171,6 +171,20 @@ def test_sample_independent_of_batch():
         assert np.array_equal(rbig.mean[b], rb.mean[i]) and np.array_equal(big.q[b], batch.q[i])
 
 
+def test_recording_does_not_perturb_the_integration():
+    """The state after n periods is bitwise the same whatever is recorded (record_periods 0,
+    the benchmark's setting, 1 or all), and recording nothing gives NaN statistics."""
+    gs = load_gearset("chen2023")
+    states = []
+    for rec in (0, 1, 3):
+        p = DynamicsProblem(gs, mesh_tables(gs, batch=2), SampleInputs.from_gearset(gs, 2))
+        r = p.run(3, rec, steps_per_period=128)
+        states.append((p.q.copy(), p.v.copy()))
+        assert np.isnan(r.mean).all() == (rec == 0) and np.isfinite(r.mean).all() == (rec > 0)
+    for q, v in states[1:]:
+        assert np.array_equal(q, states[0][0]) and np.array_equal(v, states[0][1])
+
+
 def test_in_phase_planets_cancel_sun_forces():
     """z_s / N whole: all sun-planet meshes in phase, their net force on the sun cancels
     and the sun barely translates; with sequential phasing it vibrates (Parker & Lin 2004)."""

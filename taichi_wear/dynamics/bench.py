@@ -41,26 +41,22 @@ REPEATS = 3  # each rate is the best of this many timings: a shared machine only
 
 def time_taichi(batch: int, precision: str = "f64", arch: str = "cpu", min_sample_steps: float = 4e6,
                 repeats: int = REPEATS) -> float:
-    """Sample-steps per second of the Taichi kernel (compiled beforehand): the marginal
-    rate of unrecorded periods, t(1 + P periods) - t(1 period), so that the statistics of the
-    recorded period (which the NumPy loop does not compute) weigh the same at every batch."""
+    """Sample-steps per second of the Taichi kernel (compiled beforehand) over periods that
+    record nothing (``record_periods=0``), like the NumPy loop: best of ``repeats`` timings
+    of at least ``min_sample_steps`` each."""
     p = _problem(batch, precision, arch)
     p.run(1, 1, steps_per_period=64)  # compile and warm up
-    extra = max(1, int(np.ceil(min_sample_steps / batch / 256)))
+    periods = max(1, int(np.ceil(min_sample_steps / batch / 256)))
+    best = np.inf
+    for _ in range(repeats):
+        t = time.perf_counter()
+        p.run(periods, 0)
+        if arch != "cpu":
+            from ..backend import ti
 
-    def best_time(periods: int) -> float:
-        best = np.inf
-        for _ in range(repeats):
-            t = time.perf_counter()
-            p.run(periods, 1)
-            if arch != "cpu":
-                from ..backend import ti
-
-                ti.sync()
-            best = min(best, time.perf_counter() - t)
-        return best
-
-    return batch * extra * 256 / max(best_time(1 + extra) - best_time(1), 1e-9)
+            ti.sync()
+        best = min(best, time.perf_counter() - t)
+    return batch * periods * 256 / best
 
 
 def time_numpy(batch: int, min_sample_steps: float = 2e5, repeats: int = REPEATS, max_steps: int = 2000) -> float:

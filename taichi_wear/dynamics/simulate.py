@@ -255,7 +255,8 @@ class DynamicsProblem:
     def run(self, n_periods: int, record_periods: int | None = None,
             steps_per_period: int = DEFAULT_STEPS_PER_PERIOD, series: bool = False,
             wear_m: np.ndarray | None = None, samples: np.ndarray | None = None) -> DynamicsResult:
-        """Integrate ``n_periods`` mesh periods, recording the last ``record_periods``.
+        """Integrate ``n_periods`` mesh periods, recording the last ``record_periods`` (0:
+        integrate only, every statistic NaN).
 
         ``samples`` (indices or a boolean mask) integrates only those samples; the others
         keep their state and get NaN statistics (finished samples of a wear campaign; the
@@ -329,14 +330,15 @@ class DynamicsProblem:
             harm[skipped] = np.nan
             energy[skipped] = np.nan
             ser[skipped] = np.nan
-        mean = s[..., 0] / n_rec
-        var = np.maximum(s[..., 1] / n_rec - mean**2, 0.0)
-        T = n_rec * dt
+        n_avg = n_rec if n_rec > 0 else np.nan  # nothing recorded: NaN statistics
+        mean = s[..., 0] / n_avg
+        var = np.maximum(s[..., 1] / n_avg - mean**2, 0.0)
+        T = n_avg * dt
         power = {k: energy[:, i].astype(float) / T for i, k in enumerate(("input", "output", "friction", "damping"))}
         return DynamicsResult(
             channels=channel_names(N), mean=mean, std=np.sqrt(var), min=s[..., 2], max=s[..., 3],
-            rms=np.sqrt(s[..., 1] / n_rec),
-            dte_harmonics_m=2.0 / n_rec * np.hypot(harm[..., 0], harm[..., 1]).astype(float),
+            rms=np.sqrt(s[..., 1] / n_avg),
+            dte_harmonics_m=2.0 / n_avg * np.hypot(harm[..., 0], harm[..., 1]).astype(float),
             power_W=power, q_m=self.q, v_m_per_s=self.v, t_end_s=self.t, dt_s=dt,
             mesh_frequency_Hz=self.mesh_frequency_Hz, series=ser.astype(float) if series else None,
             extras={"wear_integrals": wacc.astype(float)} if with_wear else {})
