@@ -316,8 +316,8 @@ def integrator(real_name: str = "f64"):
         centred at roll rho_g [m] of ``flank`` and moving along it at V = 1 / inv_v [m/s],
         to every flank grid point it covers (improved Archard model, paper Sec. 2.3, Fig. 4).
 
-        Over the step [t - dt/2, t + dt/2] (half_step = V dt / 2) the centre moves linearly, so each point's
-        normalised position u in the Hertz zone sweeps an interval [u1, u2] and the
+        Over the step [t - dt/2, t + dt/2] (half_step = V dt / 2) the centre moves
+        linearly, so each point's normalised position u in the Hertz zone sweeps [u1, u2] and the
         integrals are exact: time in contact (u2 - u1) h / V, passes (u2 - u1) / 2,
         int p dt = p0 (A(u2) - A(u1)) h / V with A the area under sqrt(1 - u^2),
         h = a r_b / rho_j the half-width in roll distance at the point (ds = rho / r_b drho).
