@@ -22,12 +22,12 @@ the optimisers simplify floating-point expressions within a sample (1.8x).
 """
 
 import functools
-import math
 
 import numpy as np
 
 from ..backend import ti
 from ..stiffness.kernels import func_flank_wear
+from ..wear.archard import hertz_half_width_m, hertz_peak_pressure_Pa
 
 # per-sample parameters
 P_TORQUE, P_SPEED, P_MU, P_INV_V0, P_C_SP, P_C_RP = range(6)  # P_INV_V0: 1 / v0 [s/m]
@@ -45,11 +45,12 @@ W_L_SP, W_L_RP, W_HALF_WIDTH, W_PEAK = range(4)
 
 
 def hertz_constants(effective_modulus_Pa: float, face_width_m: float, line_sp_m: float, line_rp_m: float):
-    """[4]: lengths of the lines of action (m) and the constants of the Hertz line contact
-    (paper Eq. 18; Johnson, Contact Mechanics, 1985, Sec. 4.3): half-width
-    a = sqrt(W_HALF_WIDTH F R) with W_HALF_WIDTH = 4 / (pi E* B) [m/N], peak pressure
-    p0 = W_PEAK F / a with W_PEAK = 2 / (pi B) [1/m]."""
-    return [line_sp_m, line_rp_m, 4.0 / (math.pi * effective_modulus_Pa * face_width_m), 2.0 / (math.pi * face_width_m)]
+    """[4]: lengths of the lines of action (m) and the coefficients of the Hertz line contact
+    of :mod:`taichi_wear.wear.archard` (paper Eq. 18) for the kernel: half-width
+    a = sqrt(W_HALF_WIDTH F R), W_HALF_WIDTH [m/N] the square of a at unit F and R; peak
+    pressure p0 = W_PEAK F / a, W_PEAK [1/m] the p0 at unit F and a."""
+    return [line_sp_m, line_rp_m, float(hertz_half_width_m(1.0, 1.0, face_width_m, effective_modulus_Pa)) ** 2,
+            float(hertz_peak_pressure_Pa(1.0, 1.0, face_width_m))]
 
 
 def kernel_flank_grid(grid):
