@@ -263,7 +263,7 @@ def simulate(
 
     Example: taichi-wear simulate --cycles 8e4 --out results/sim
     """
-    from .wear.loop import WEAR_MODELS, WearSettings
+    from .coupled.loop import WEAR_MODELS, WearSettings
 
     names = ["stages.parquet", "profiles.parquet", "summary.json", "fig15_wear_profiles.png",
              "fig17_tvms.png", "fig18_23_dynamics_vs_wear.png"]
@@ -285,7 +285,7 @@ def simulate(
     from rich.console import Console
 
     from .io import write_json, write_parquet
-    from .wear.loop import profiles_frame, run_coupled, stages_frame
+    from .coupled.loop import profiles_frame, run_coupled, stages_frame
 
     settings = WearSettings(wear_model=wear_model, sun_only=sun_only, cycle_limit=cycles,
                             wear_limit_m=wear_limit, max_increment_m=max_increment, steps_per_period=steps)
@@ -310,7 +310,7 @@ def simulate(
             "dte_rp_std_m": {"start": float(stages["dte_rp_m_std"].iloc[0]), "end": float(last["dte_rp_m_std"])},
             "timings_s": timings}
     if out is not None:
-        from .wear.report import save_run_figures
+        from .coupled.report import save_run_figures
 
         out.mkdir(parents=True, exist_ok=True)
         write_parquet(stages, out / "stages.parquet", _metadata(gs))
@@ -335,7 +335,7 @@ def reproduce(out: Path = typer.Option(Path("results/chen2023"), help="Directory
 
     Example: taichi-wear reproduce --out results/chen2023
     """
-    from .wear.reproduce import run_study, write_report
+    from .coupled.reproduce import run_study, write_report
 
     write_report(run_study(), out)
     typer.echo(f"wrote {out / 'README.md'}")

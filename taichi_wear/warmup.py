@@ -14,7 +14,7 @@ def warm_up(n_planets: int = 4) -> None:
     import numpy as np
 
     from .gearset import load_gearset
-    from .wear.loop import WearSettings, run_coupled
+    from .coupled.loop import WearSettings, run_coupled
 
     gs = load_gearset("chen2023", [f"n_planets={n_planets}"] if n_planets != 4 else [])
     # one stage with wear integrals, one without: both kernel variants, and the stiffness kernel
@@ -23,9 +23,9 @@ def warm_up(n_planets: int = 4) -> None:
     from .dynamics.simulate import DynamicsProblem
 
     DynamicsProblem(gs).run(1, 1, steps_per_period=128)
-    from .wear.loop import integrals_from_history
+    from .wear.kernels import integrals_from_history
 
-    integrals_from_history(np.zeros((1, 4)) + 1e-3, 0, 0.02, 1.0, 1e-6, np.array([[0.0, 1e-3]] * 4), 2)
+    integrals_from_history(np.zeros((1, 4)) + 1e-3, 0, 0.02, 1.0, 1e-6, np.array([[0.0, 1e-3, 1e3]] * 4), 2)
 
 
 def main() -> None:

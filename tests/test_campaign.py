@@ -198,7 +198,7 @@ def test_analyze(reference_run):
 def test_diverging_sample_is_flagged_and_the_others_go_on():
     from taichi_wear.dynamics.simulate import SampleInputs
     from taichi_wear.gearset import load_gearset
-    from taichi_wear.wear.loop import WearSettings, run_coupled
+    from taichi_wear.coupled.loop import WearSettings, run_coupled
 
     gs = load_gearset("chen2023")
     fast = WearSettings(cycle_limit=2e4, steps_per_period=128, first_settle_periods=10, settle_periods=2,

@@ -9,7 +9,9 @@ import pytest
 from taichi_wear.gearset import load_gearset
 from taichi_wear.stiffness.tvms import flank_grid
 from taichi_wear.wear import archard
-from taichi_wear.wear.loop import WearSettings, integrals_from_history, run_coupled, stages_frame, wear_per_pass
+from taichi_wear.coupled.loop import WearSettings, run_coupled, stages_frame
+from taichi_wear.wear.archard import wear_per_pass
+from taichi_wear.wear.kernels import integrals_from_history
 
 
 def test_table3_and_eq22():

@@ -56,7 +56,7 @@ def versions() -> dict:
 
 
 def _settings(spec: CampaignSpec):
-    from ..wear.loop import WearSettings
+    from ..coupled.loop import WearSettings
 
     sim, life = spec.simulation, spec.life
     return WearSettings(
@@ -72,7 +72,7 @@ def _settings(spec: CampaignSpec):
 def run_shard(resolved_spec: dict, shard: int, arch: str = "cpu", progress=None):
     """Run shard ``shard``: (samples, stages, profiles or None, timings) DataFrames/dict."""
     from ..dynamics.simulate import SampleInputs
-    from ..wear.loop import profiles_frame, run_coupled, stages_frame
+    from ..coupled.loop import profiles_frame, run_coupled, stages_frame
 
     spec = parse_spec(resolved_spec)
     gs = gearset_of(spec)

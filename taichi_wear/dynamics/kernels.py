@@ -23,41 +23,12 @@ the optimisers simplify floating-point expressions within a sample (1.8x).
 
 import functools
 
-import numpy as np
-
 from ..backend import ti
-from ..stiffness.kernels import func_flank_wear
-from ..wear.archard import hertz_half_width_m, hertz_peak_pressure_Pa
+from ..layouts import Energy, GeoScalar as G, MeshInfo as MI, PairContact, RowScalar as R, SampleParam as P, Stat
+from ..wear.kernels import func_accumulate_pair
+from .rk4 import RK4
 
-# per-sample parameters
-P_TORQUE, P_SPEED, P_MU, P_INV_V0, P_C_SP, P_C_RP = range(6)  # P_INV_V0: 1 / v0 [s/m]
-N_PAR = 6
-# mesh_info columns (per mesh type sp / rp); M_TABD holds 1 / (table spacing) [1/m]
-M_START, M_END, M_PITCH, M_SLOTS, M_TAB0, M_TABD, M_INV_PITCH = range(7)
-# geometry scalars
-G_RS, G_RR, G_RC, G_RP, G_RATIO, G_KP, G_CP = range(7)
-N_STATS = 4  # sum, sum of squares, min, max
-N_HARM = 5
-# energy integrals
-E_IN, E_OUT, E_FRIC, E_DAMP = range(4)
-# Hertz contact constants of the wear integrals (``hertz_constants``)
-W_L_SP, W_L_RP, W_HALF_WIDTH, W_PEAK = range(4)
-
-
-def hertz_constants(effective_modulus_Pa: float, face_width_m: float, line_sp_m: float, line_rp_m: float):
-    """[4]: lengths of the lines of action (m) and the coefficients of the Hertz line contact
-    of :mod:`taichi_wear.wear.archard` (paper Eq. 18) for the kernel: half-width
-    a = sqrt(W_HALF_WIDTH F R), W_HALF_WIDTH [m/N] the square of a at unit F and R; peak
-    pressure p0 = W_PEAK F / a, W_PEAK [1/m] the p0 at unit F and a."""
-    return [line_sp_m, line_rp_m, float(hertz_half_width_m(1.0, 1.0, face_width_m, effective_modulus_Pa)) ** 2,
-            float(hertz_peak_pressure_Pa(1.0, 1.0, face_width_m))]
-
-
-def kernel_flank_grid(grid):
-    """[4, 3]: first roll, spacing (m) and inverse spacing (1/m) of each flank's wear grid
-    (``stiffness.tvms.flank_grid`` plus the reciprocal the kernels use)."""
-    grid = np.asarray(grid, dtype=float)
-    return np.ascontiguousarray(np.column_stack([grid[:, :2], 1.0 / grid[:, 1]]))
+N_HARM = 5  # DTE harmonics recorded (1 ... N_HARM x mesh frequency)
 
 
 def n_channels(n_planets: int) -> int:
@@ -67,12 +38,12 @@ def n_channels(n_planets: int) -> int:
 def n_diag(n_planets: int, wear: bool, slots: int) -> int:
     """Rows of the RHS diagnostics: mesh force, deflection, stiffness (2N each), friction and
     damping power, and with ``wear`` roll, load and sliding speed of every pair slot."""
-    return 6 * n_planets + 2 + (6 * n_planets * slots if wear else 0)
+    return 6 * n_planets + 2 + (2 * n_planets * slots * PairContact.size() if wear else 0)
 
 
 def n_record(n_planets: int, wear: bool, slots: int) -> int:
     """Rows of one recorded instant: channels, 4 powers, pair contacts with ``wear``."""
-    return n_channels(n_planets) + 4 + (6 * n_planets * slots if wear else 0)
+    return n_channels(n_planets) + Energy.size() + (2 * n_planets * slots * PairContact.size() if wear else 0)
 
 
 def channel_names(n_planets: int) -> list[str]:
@@ -89,8 +60,6 @@ def channel_names(n_planets: int) -> list[str]:
 G0_NZ = (0, 1, 3, 4, 5)
 G1_NZ = (2, 5)
 ROT = (2, 5)
-# geometry scalars of the mesh rows (see PlanetaryModel.mesh_rows)
-R_SA_SP, R_CA_SP, R_SA_RP, R_CA_RP, R_L_SP_RP, R_L_RP_RP, R_INV_RS, R_INV_RR, R_INV_RP = range(9)
 
 
 @functools.lru_cache(maxsize=None)
@@ -119,13 +88,13 @@ def integrator(real_name: str = "f64"):
         G0 = ti.Vector.zero(real, 6)
         G1 = ti.Vector.zero(real, 6)
         if ti.static(not internal):
-            J = ti.Vector([-s, c, 1.0, -rg[R_SA_SP], -rg[R_CA_SP], 1.0], real)
-            G0 = ti.Vector([c, s, 0.0, -rg[R_CA_SP], rg[R_SA_SP], -rg[R_L_SP_RP]], real)
-            G1 = ti.Vector([0.0, 0.0, -rg[R_INV_RS], 0.0, 0.0, rg[R_INV_RP]], real)
+            J = ti.Vector([-s, c, 1.0, -rg[R.SIN_A_SP], -rg[R.COS_A_SP], 1.0], real)
+            G0 = ti.Vector([c, s, 0.0, -rg[R.COS_A_SP], rg[R.SIN_A_SP], -rg[R.L_SP_RP]], real)
+            G1 = ti.Vector([0.0, 0.0, -rg[R.INV_RS], 0.0, 0.0, rg[R.INV_RP]], real)
         else:
-            J = ti.Vector([-s, c, 1.0, rg[R_SA_RP], -rg[R_CA_RP], -1.0], real)
-            G0 = ti.Vector([c, s, 0.0, -rg[R_CA_RP], -rg[R_SA_RP], rg[R_L_RP_RP]], real)
-            G1 = ti.Vector([0.0, 0.0, rg[R_INV_RR], 0.0, 0.0, -rg[R_INV_RP]], real)
+            J = ti.Vector([-s, c, 1.0, rg[R.SIN_A_RP], -rg[R.COS_A_RP], -1.0], real)
+            G0 = ti.Vector([c, s, 0.0, -rg[R.COS_A_RP], -rg[R.SIN_A_RP], rg[R.L_RP_RP]], real)
+            G1 = ti.Vector([0.0, 0.0, rg[R.INV_RR], 0.0, 0.0, -rg[R.INV_RP]], real)
         return J, G0, G1
 
     @ti.func
@@ -146,13 +115,13 @@ def integrator(real_name: str = "f64"):
         ee = ti.Matrix.zero(real, 2 * N, S)
         for m in ti.static(range(2 * N)):
             mt = ti.static(0 if m < N else 1)
-            pitch = minfo[mt, M_PITCH]
+            pitch = minfo[mt, MI.PITCH]
             pos = xi0[m] + roll_speed * t
-            pos = pos - ti.floor(pos * minfo[mt, M_INV_PITCH]) * pitch  # within one base pitch
+            pos = pos - ti.floor(pos * minfo[mt, MI.INV_PITCH]) * pitch  # within one base pitch
             for i in ti.static(range(S)):
-                rho[m, i] = minfo[mt, M_START] + pos + i * pitch  # slot i one pitch behind slot i - 1
-                if i < minfo[mt, M_SLOTS] and rho[m, i] <= minfo[mt, M_END]:
-                    kk[m, i], ee[m, i] = table(tab, b, mt, rho[m, i], minfo[mt, M_TAB0], minfo[mt, M_TABD])
+                rho[m, i] = minfo[mt, MI.START] + pos + i * pitch  # slot i one pitch behind slot i - 1
+                if i < minfo[mt, MI.SLOTS] and rho[m, i] <= minfo[mt, MI.END]:
+                    kk[m, i], ee[m, i] = table(tab, b, mt, rho[m, i], minfo[mt, MI.TAB0], minfo[mt, MI.TAB_INV_DX])
         return rho, kk, ee
 
     @ti.func
@@ -164,13 +133,13 @@ def integrator(real_name: str = "f64"):
         Q = ti.Vector.zero(real, ndof)
         diag = ti.Vector.zero(real, ti.static(n_diag(N, wear, S)))
         # input torque on the sun (u = r_bs theta)
-        Q[2] += pl[P_TORQUE] / geo[G_RS]
+        Q[2] += pl[P.TORQUE] / geo[G.R_SUN]
         # bearings of sun, ring, carrier to ground
         for j in ti.static(range(9)):
             Q[j] -= kb[j] * q[j] + cb[j] * v[j]
         # planet bearings on the carrier (Lin & Parker 1999)
-        kp = geo[G_KP]
-        cp = geo[G_CP]
+        kp = geo[G.K_PLANET]
+        cp = geo[G.C_PLANET]
         for n in ti.static(range(N)):
             p = ti.static(9 + 3 * n)
             c = mcs[2 * N + n, 0]
@@ -185,8 +154,8 @@ def integrator(real_name: str = "f64"):
             Q[7] -= fz * s + fe * c
             Q[8] -= fe
         # meshes
-        mu = pl[P_MU]
-        inv_v0 = pl[P_INV_V0]
+        mu = pl[P.MU]
+        inv_v0 = pl[P.INV_V0]
         p_fric = 0.0
         p_damp = 0.0
         for m in ti.static(range(2 * N)):
@@ -219,7 +188,7 @@ def integrator(real_name: str = "f64"):
             fr_rho = 0.0
             # branch-free: every slot is evaluated and the loads of pairs out of contact are
             # zero (selects), which the CPU runs faster than unpredictable contact branches
-            damp_per_k = pl[P_C_SP + mt] * ddelta / ti.select(k_act > 0.0, k_act, 1.0)
+            damp_per_k = pl[P.C_SP + mt] * ddelta / ti.select(k_act > 0.0, k_act, 1.0)
             for i in ti.static(range(S)):
                 active = (kk[m, i] > 0.0) & (delta > ee[m, i])  # pair in contact (Eq. 20)
                 fe_ = kk[m, i] * (delta - ee[m, i])
@@ -233,9 +202,10 @@ def integrator(real_name: str = "f64"):
                 fr_sum += fr
                 fr_rho += fr * rho[m, i]
                 if ti.static(wear):
-                    diag[6 * N + 2 + 3 * (S * m + i)] = rho[m, i]
-                    diag[6 * N + 3 + 3 * (S * m + i)] = fi
-                    diag[6 * N + 4 + 3 * (S * m + i)] = vs
+                    at = ti.static(6 * N + 2 + PairContact.size() * (S * m + i))
+                    diag[at + PairContact.ROLL] = rho[m, i]
+                    diag[at + PairContact.FORCE] = fi
+                    diag[at + PairContact.SLIDE] = vs
             for j in ti.static(range(6)):
                 if ti.static(j in G1_NZ):
                     Q[dofs[j]] += fr_sum * G0[j] + fr_rho * G1[j] - F * J[j]
@@ -271,99 +241,29 @@ def integrator(real_name: str = "f64"):
             rec[2 * N + m] = diag[2 * N + m]
         rec[4 * N] = v[0]
         rec[4 * N + 1] = v[1]
-        rec[4 * N + 2] = (w_s + v[2] / geo[G_RS]) / (w_c + v[8] / geo[G_RC])
+        rec[4 * N + 2] = (w_s + v[2] / geo[G.R_SUN]) / (w_c + v[8] / geo[G.R_CARRIER])
         for n in ti.static(range(N)):
             rec[4 * N + 3 + n] = diag[n] / fsum
             rec[5 * N + 3 + n] = diag[4 * N + n] / ksum
         # power balance (fixed frame): in, out (carrier load), losses
-        t_load = -geo[G_RC] * (kb[8] * q[8] + cb[8] * v[8])
-        rec[nch + E_IN] = pl[P_TORQUE] * (w_s + v[2] / geo[G_RS])
-        rec[nch + E_OUT] = -t_load * (w_c + v[8] / geo[G_RC])
-        rec[nch + E_FRIC] = diag[6 * N]
+        t_load = -geo[G.R_CARRIER] * (kb[8] * q[8] + cb[8] * v[8])
+        rec[nch + Energy.INPUT] = pl[P.TORQUE] * (w_s + v[2] / geo[G.R_SUN])
+        rec[nch + Energy.OUTPUT] = -t_load * (w_c + v[8] / geo[G.R_CARRIER])
+        rec[nch + Energy.FRICTION] = diag[6 * N]
         p_bear = 0.0
         for j in ti.static(range(9)):
             p_bear += cb[j] * v[j] * v[j]
         for n in ti.static(range(N)):
             p = ti.static(9 + 3 * n)
             vz, ve = planet_bearing_deflection(v, p, mcs[2 * N + n, 0], mcs[2 * N + n, 1])
-            p_bear += geo[G_CP] * (vz * vz + ve * ve)
-        rec[nch + E_DAMP] = diag[6 * N + 1] + p_bear
+            p_bear += geo[G.C_PLANET] * (vz * vz + ve * ve)
+        rec[nch + Energy.DAMPING] = diag[6 * N + 1] + p_bear
         if ti.static(wear):
+            nc = ti.static(PairContact.size() * S)  # contact entries of one mesh
             for m in ti.static(range(2 * N)):  # nested: static loops of <= 32 entries compile faster
-                for k in ti.static(range(3 * S * m, 3 * S * (m + 1))):
-                    rec[nch + 4 + k] = diag[6 * N + 2 + k]
+                for k in ti.static(range(nc * m, nc * (m + 1))):
+                    rec[ti.static(nch + Energy.size() + k)] = diag[6 * N + 2 + k]
         return rec
-
-    @ti.func
-    def half_disc_strip(u1, u2):
-        """int_u1^u2 sqrt(1 - x^2) dx for -1 <= u1 <= u2 <= 1, with one arcsine:
-        asin u2 - asin u1 = asin(u2 c1 - u1 c2), c = sqrt(1 - u^2), which holds when
-        u1 u2 >= 0 or u1^2 + u2^2 <= 1 (always, for a time step short against the contact
-        zone; two arcsines otherwise).  The difference form also avoids the cancellation
-        of two nearly equal areas."""
-        c1 = ti.sqrt(ti.max(1.0 - u1 * u1, 0.0))
-        c2 = ti.sqrt(ti.max(1.0 - u2 * u2, 0.0))
-        d_asin = 0.0
-        if u1 * u2 >= 0.0 or u1 * u1 + u2 * u2 <= 1.0:
-            d_asin = ti.asin(ti.min(ti.max(u2 * c1 - u1 * c2, -1.0), 1.0))
-        else:
-            d_asin = ti.asin(u2) - ti.asin(u1)
-        return 0.5 * (u2 * c2 - u1 * c1 + d_asin)
-
-    @ti.func
-    def accumulate_flank(wgrid: ti.template(), wacc: ti.template(), b, flank,
-                         rho_g, r_b, a, p0, vs_abs, half_step, inv_v):
-        """Add one time step of a contact of half-width a [m] and peak pressure p0 [Pa],
-        centred at roll rho_g [m] of ``flank`` and moving along it at V = 1 / inv_v [m/s],
-        to every flank grid point it covers (improved Archard model, paper Sec. 2.3, Fig. 4).
-
-        Over the step [t - dt/2, t + dt/2] (half_step = V dt / 2) the centre moves
-        linearly, so each point's normalised position u in the Hertz zone sweeps [u1, u2] and the
-        integrals are exact: time in contact (u2 - u1) h / V, passes (u2 - u1) / 2,
-        int p dt = p0 (A(u2) - A(u1)) h / V with A the area under sqrt(1 - u^2),
-        h = a r_b / rho_j the half-width in roll distance at the point (ds = rho / r_b drho).
-        Per point: int p dt, int dt, int |v_slide| dt, passes, p0 x passes,
-        int p |v_slide| dt.  Each sample belongs to one thread: the sums are plain loads and
-        stores (``+=`` on a global would be an atomic, a locked compare-and-swap loop).
-        One division per point: the rest are products with reciprocals (``wgrid`` [4, 3]
-        holds 1 / spacing, ``kernel_flank_grid``)."""
-        n = wacc.shape[2]
-        x0 = wgrid[flank, 0]
-        inv_dx = wgrid[flank, 2]
-        a_rb = a * r_b
-        inv_a_rb = 1.0 / a_rb
-        h = a_rb / rho_g
-        # candidate points (2 h covers the half-width at any point of the zone for h << rho)
-        j_lo = ti.max(int(ti.ceil((rho_g - 2.0 * h - half_step - x0) * inv_dx)), 0)
-        j_hi = ti.min(int(ti.floor((rho_g + 2.0 * h + half_step - x0) * inv_dx)), n - 1)
-        for j in range(j_lo, j_hi + 1):
-            x = x0 + j * wgrid[flank, 1]
-            inv_hj = x * inv_a_rb  # 1 / half-width in roll at the point itself
-            d = x - rho_g
-            u1 = ti.max((d - half_step) * inv_hj, -1.0)
-            u2 = ti.min((d + half_step) * inv_hj, 1.0)
-            if u2 > u1:
-                hj_v = a_rb / x * inv_v
-                t_in = (u2 - u1) * hj_v
-                p_dt = p0 * half_disc_strip(u1, u2) * hj_v
-                passes = 0.5 * (u2 - u1)
-                wacc[b, flank, j, 0] = wacc[b, flank, j, 0] + p_dt
-                wacc[b, flank, j, 1] = wacc[b, flank, j, 1] + t_in
-                wacc[b, flank, j, 2] = wacc[b, flank, j, 2] + vs_abs * t_in
-                wacc[b, flank, j, 3] = wacc[b, flank, j, 3] + passes
-                wacc[b, flank, j, 4] = wacc[b, flank, j, 4] + p0 * passes
-                wacc[b, flank, j, 5] = wacc[b, flank, j, 5] + vs_abs * p_dt
-
-    @ti.kernel
-    def kernel_contact_history(hist: arr(2), flank: ti.template(), r_b: real, roll_speed: real, dt: real,
-                               wgrid: arr(2), wacc: arr(4)):
-        """Wear integrals of one flank from a contact history [n_t, 4]: centre roll (m),
-        half-width (m), peak pressure (Pa), |v_slide| (m/s) at steps dt apart (sample 0);
-        ``wgrid`` as ``kernel_flank_grid``."""
-        for _ in range(1):
-            for k in range(hist.shape[0]):
-                accumulate_flank(wgrid, wacc, 0, flank, hist[k, 0], r_b, hist[k, 1], hist[k, 2], hist[k, 3],
-                                 0.5 * roll_speed * dt, 1.0 / roll_speed)
 
     @ti.func
     def record(N: ti.template(), S: ti.template(), wear: ti.template(), b, r, rec, cs1, sn1, dt,
@@ -377,12 +277,12 @@ def integrator(real_name: str = "f64"):
         for j in ti.static(range(nch)):
             x = rec[j]
             if r == 0:
-                stats[b, j, 2] = x
-                stats[b, j, 3] = x
-            stats[b, j, 0] = stats[b, j, 0] + x
-            stats[b, j, 1] = stats[b, j, 1] + x * x
-            stats[b, j, 2] = ti.min(stats[b, j, 2], x)
-            stats[b, j, 3] = ti.max(stats[b, j, 3], x)
+                stats[b, j, Stat.MIN] = x
+                stats[b, j, Stat.MAX] = x
+            stats[b, j, Stat.SUM] = stats[b, j, Stat.SUM] + x
+            stats[b, j, Stat.SUM_SQ] = stats[b, j, Stat.SUM_SQ] + x * x
+            stats[b, j, Stat.MIN] = ti.min(stats[b, j, Stat.MIN], x)
+            stats[b, j, Stat.MAX] = ti.max(stats[b, j, Stat.MAX], x)
             if r < series.shape[1]:
                 series[b, r, j] = x
         cs = cs1
@@ -396,35 +296,24 @@ def integrator(real_name: str = "f64"):
             harm[b, 0, h, 1] = harm[b, 0, h, 1] + rec[2 * N] * sn
             harm[b, 1, h, 0] = harm[b, 1, h, 0] + rec[3 * N] * cs
             harm[b, 1, h, 1] = harm[b, 1, h, 1] + rec[3 * N] * sn
-        for e in ti.static(range(4)):
+        for e in ti.static(range(Energy.size())):
             energy[b, e] = energy[b, e] + rec[nch + e] * dt
         if ti.static(wear):
             # through a per-sample row of global memory, so that one copy of the wear code
-            # serves every pair slot (a loop over a local vector would be unrolled 6 N S times)
+            # serves every pair slot (a loop over a local vector would be unrolled 2 N S times)
+            nc = ti.static(PairContact.size() * S)
             for m in ti.static(range(2 * N)):
-                for k in ti.static(range(3 * S * m, 3 * S * (m + 1))):
-                    scratch[b, k] = rec[nch + 4 + k]
+                for k in ti.static(range(nc * m, nc * (m + 1))):
+                    scratch[b, k] = rec[ti.static(nch + Energy.size() + k)]
             half_step = 0.5 * roll_speed * dt
             inv_v = 1.0 / roll_speed
             for k in range(2 * N * S):  # pair slot k = S m + i of mesh m
-                fi = scratch[b, 3 * k + 1]
+                at = ti.static(PairContact.size()) * k
+                fi = scratch[b, at + PairContact.FORCE]
                 if fi > 0.0:
-                    m = k // S
-                    rho1 = scratch[b, 3 * k]
-                    vs_abs = ti.abs(scratch[b, 3 * k + 2])
-                    # gear 1: sun (flank 0, convex) or ring (flank 3, concave);
-                    # gear 2: the planet's flank 1 or 2
-                    f1, f2, sgn, line, r_b1 = 0, 1, 1.0, wpar[W_L_SP], geo[G_RS]
-                    if m >= N:
-                        f1, f2, sgn, line, r_b1 = 3, 2, -1.0, wpar[W_L_RP], geo[G_RR]
-                    rho2 = sgn * (line - rho1)
-                    r1 = rho1 - sgn * func_flank_wear(wprof, wgrid, b, f1, rho1)
-                    r2 = rho2 - func_flank_wear(wprof, wgrid, b, f2, rho2)
-                    R = r1 * r2 / (sgn * r2 + r1)  # Eq. 18, worn radii: 1/R = sgn/r1 + 1/r2
-                    hw = ti.sqrt(wpar[W_HALF_WIDTH] * fi * R)  # Hertz half-width
-                    p0 = wpar[W_PEAK] * fi / hw
-                    accumulate_flank(wgrid, wacc, b, f1, rho1, r_b1, hw, p0, vs_abs, half_step, inv_v)
-                    accumulate_flank(wgrid, wacc, b, f2, rho2, geo[G_RP], hw, p0, vs_abs, half_step, inv_v)
+                    func_accumulate_pair(wprof, wgrid, wpar, wacc, b, k // S >= N, scratch[b, at + PairContact.ROLL],
+                                         fi, ti.abs(scratch[b, at + PairContact.SLIDE]), geo[G.R_SUN], geo[G.R_RING],
+                                         geo[G.R_PLANET], half_step, inv_v)
 
     @ti.kernel
     def kernel_rk4(
@@ -432,7 +321,7 @@ def integrator(real_name: str = "f64"):
         S: ti.template(),                      # pair slots per mesh (most pairs in contact at once)
         wear: ti.template(),
         q_io: arr(2), v_io: arr(2),            # [B, ndof] state, updated in place
-        par: arr(2),                           # [B, N_PAR]
+        par: arr(2),                           # [B, SampleParam]
         tab: arr(4),                           # [B, 2, n_tab, 2] pair stiffness (N/m), profile error (m)
         mcs: arr(2), rg: arr(1),               # [2N, 2] cos, sin of psi -/+ alpha; row scalars
         minv: arr(1), kb: arr(1), cb: arr(1), geo: arr(1),
@@ -444,9 +333,9 @@ def integrator(real_name: str = "f64"):
         energy: arr(2),                        # [B, 4] work integrals (J)
         series: arr(3),                        # [B, n_series, n_ch]; n_series 0 or >= recorded steps
         wprof: arr(3),                         # [B, 4, n_prof] flank wear (m), for worn radii
-        wgrid: arr(2),                         # [4, 3] flank roll0, droll (m), 1/droll (kernel_flank_grid)
-        wpar: arr(1),                          # [4] hertz_constants
-        wacc: arr(4),                          # [B, 4, n_prof, 6] wear integrals (see accumulate_flank)
+        wgrid: arr(2),                         # [4, FlankGrid] wear grid of each flank
+        wpar: arr(1),                          # [HertzConst] (wear.kernels.hertz_constants)
+        wacc: arr(4),                          # [B, 4, n_prof, WearIntegral] wear integrals
         scratch: arr(2),                       # [B, 6 N S] pair contacts of one instant (wear)
         todo: ti.types.ndarray(dtype=ti.i32, ndim=1),  # the samples to integrate (the others are left as they are)
     ):
@@ -463,25 +352,25 @@ def integrator(real_name: str = "f64"):
                 q = ti.Vector([q_io[b, j] for j in ti.static(range(ndof))], real)
                 v = ti.Vector([v_io[b, j] for j in ti.static(range(ndof))], real)
                 # local copies of the constants, read once per sample instead of every stage
-                pl = ti.Vector([par[b, j] for j in ti.static(range(N_PAR))], real)
+                pl = ti.Vector([par[b, j] for j in ti.static(range(P.size()))], real)
                 mcs_l = ti.Matrix([[mcs[m, 0], mcs[m, 1]] for m in ti.static(range(2 * N))]
                                   + [[cpsi[n], spsi[n]] for n in ti.static(range(N))], real)  # + planet angles
-                rg_l = ti.Vector([rg[j] for j in ti.static(range(9))], real)
+                rg_l = ti.Vector([rg[j] for j in ti.static(range(R.size()))], real)
                 minv_l = ti.Vector([minv[j] for j in ti.static(range(ndof))], real)
                 kb_l = ti.Vector([kb[j] for j in ti.static(range(9))], real)
                 cb_l = ti.Vector([cb[j] for j in ti.static(range(9))], real)
-                geo_l = ti.Vector([geo[j] for j in ti.static(range(7))], real)
-                minfo_l = ti.Matrix([[minfo[mt, j] for j in ti.static(range(7))] for mt in ti.static(range(2))],
+                geo_l = ti.Vector([geo[j] for j in ti.static(range(G.size()))], real)
+                minfo_l = ti.Matrix([[minfo[mt, j] for j in ti.static(range(MI.size()))] for mt in ti.static(range(2))],
                                     real)
                 xi0_l = ti.Vector([xi0[m] for m in ti.static(range(2 * N))], real)
-                w_s = pl[P_SPEED]
-                w_c = w_s / geo_l[G_RATIO]
-                roll_speed = geo_l[G_RS] * (w_s - w_c)  # m/s along the line of action and every flank
+                w_s = pl[P.SPEED]
+                w_c = w_s / geo_l[G.RATIO]
+                roll_speed = geo_l[G.R_SUN] * (w_s - w_c)  # m/s along the line of action and every flank
                 vnom = ti.Vector.zero(real, ndof)
-                vnom[2] = geo_l[G_RS] * (w_s - w_c)
-                vnom[5] = -geo_l[G_RR] * w_c
+                vnom[2] = geo_l[G.R_SUN] * (w_s - w_c)
+                vnom[5] = -geo_l[G.R_RING] * w_c
                 for n in ti.static(range(N)):
-                    vnom[9 + 3 * n + 2] = -geo_l[G_RS] * (w_s - w_c)
+                    vnom[9 + 3 * n + 2] = -geo_l[G.R_SUN] * (w_s - w_c)
                 rho0, k0, e0 = contacts(N, S, b, t0, roll_speed, minfo_l, xi0_l, tab)
                 for step in range(n_steps):
                     t = t0 + step * dt
@@ -490,36 +379,42 @@ def integrator(real_name: str = "f64"):
                     sq = ti.Vector.zero(real, ndof)
                     sv = ti.Vector.zero(real, ndof)
                     rho, kk, ee = rho0, k0, e0
-                    for stage in range(4):
+                    for stage in range(RK4.stages):  # a dynamic loop: one copy of the RHS, not four
                         c = 0.0
-                        w8 = 1.0
-                        if stage == 1 or stage == 2:
-                            c = 0.5
-                            w8 = 2.0
-                        if stage == 1:
-                            rho, kk, ee = contacts(N, S, b, t + 0.5 * dt, roll_speed, minfo_l, xi0_l, tab)
-                        if stage == 3:
-                            c = 1.0
-                            # the end of this step is the start of the next: the same expression of t
-                            rho, kk, ee = contacts(N, S, b, t0 + (step + 1) * dt, roll_speed, minfo_l, xi0_l, tab)
-                            rho0, k0, e0 = rho, kk, ee
+                        weight = 0.0
+                        for i in ti.static(range(RK4.stages)):
+                            if stage == i:
+                                c = RK4.c[i]
+                                weight = RK4.b_numerator[i]
+                        # the contacts depend on time only: a stage at a new time needs new ones
+                        for i in ti.static(range(1, RK4.stages)):
+                            if ti.static(RK4.c[i] != RK4.c[i - 1]):
+                                if stage == i:
+                                    if ti.static(RK4.c[i] == 1.0):
+                                        # the end of this step is the start of the next: the same expression of t
+                                        rho, kk, ee = contacts(N, S, b, t0 + (step + 1) * dt, roll_speed, minfo_l,
+                                                               xi0_l, tab)
+                                        rho0, k0, e0 = rho, kk, ee
+                                    else:
+                                        rho, kk, ee = contacts(N, S, b, t + RK4.c[i] * dt, roll_speed, minfo_l,
+                                                               xi0_l, tab)
                         qs = q + (c * dt) * kq
                         vs = v + (c * dt) * kv
                         a, diag = rhs(N, S, wear, qs, vs, rho, kk, ee, pl, mcs_l, rg_l, minv_l, kb_l, cb_l,
                                       geo_l, vnom)
                         kq = vs
                         kv = a
-                        sq += w8 * kq
-                        sv += w8 * kv
+                        sq += weight * kq
+                        sv += weight * kv
                         if stage == 0 and step >= record_from:
                             rec = record_values(N, S, wear, q, v, diag, pl, w_s, w_c, geo_l, kb_l, cb_l, mcs_l)
                             ph = w_mesh * (t - t0 - record_from * dt)
                             record(N, S, wear, b, step - record_from, rec, ti.cos(ph), ti.sin(ph), dt, stats,
                                    harm, energy, series, scratch, wprof, wgrid, wpar, wacc, geo_l, roll_speed)
-                    q += (dt / 6.0) * sq
-                    v += (dt / 6.0) * sv
+                    q += (dt / RK4.b_denominator) * sq
+                    v += (dt / RK4.b_denominator) * sv
                 for j in ti.static(range(ndof)):
                     q_io[b, j] = q[j]
                     v_io[b, j] = v[j]
 
-    return kernel_rk4, kernel_contact_history
+    return kernel_rk4

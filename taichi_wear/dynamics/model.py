@@ -26,6 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..layouts import RowScalar
+
 SUN, RING, CARRIER = 0, 1, 2
 
 
@@ -93,16 +95,17 @@ class PlanetaryModel:
 
     def mesh_row_parameters(self) -> tuple[np.ndarray, np.ndarray]:
         """What the kernel builds the rows of :meth:`mesh_rows` from: [2N, 2] cos and sin of
-        psi_n - alpha (sp) and psi_n + alpha (rp), and the scalars sin alpha, cos alpha (sp,
-        rp), L_sp / r_bp, L_rp / r_bp, 1 / r_bs, 1 / r_br, 1 / r_bp."""
+        psi_n - alpha (sp) and psi_n + alpha (rp), and the scalars of
+        :class:`~taichi_wear.layouts.RowScalar`."""
         N = self.n_planets
         a_s, a_r = self.pressure_angle_sp_rad, self.pressure_angle_rp_rad
         ang = np.r_[self.psi_rad - a_s, self.psi_rad + a_r]
         cs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
         rc, rp = self.radius_carrier_m, self.radius_planet_m
-        scal = np.array([math.sin(a_s), math.cos(a_s), math.sin(a_r), math.cos(a_r),
-                         rc * math.sin(a_s) / rp, rc * math.sin(a_r) / rp,
-                         1 / self.radius_sun_m, 1 / self.radius_ring_m, 1 / rp])
+        scal = RowScalar.pack(sin_a_sp=math.sin(a_s), cos_a_sp=math.cos(a_s), sin_a_rp=math.sin(a_r),
+                              cos_a_rp=math.cos(a_r), l_sp_rp=rc * math.sin(a_s) / rp,
+                              l_rp_rp=rc * math.sin(a_r) / rp, inv_rs=1 / self.radius_sun_m,
+                              inv_rr=1 / self.radius_ring_m, inv_rp=1 / rp)
         assert cs.shape[0] == 2 * N
         return cs, scal
 

@@ -6,6 +6,10 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..layouts import MeshInfo as MI, SampleParam as P
+from .model import SUN, dof
+from .rk4 import RK4
+
 
 class NumpyDynamics:
     """Same inputs as the kernel, taken from a :class:`DynamicsProblem`."""
@@ -25,29 +29,24 @@ class NumpyDynamics:
         self.xi0 = p.xi0
         self.mt = np.r_[np.zeros(self.N, int), np.ones(self.N, int)]  # mesh type of each mesh
         self.rs, self.ratio = m.radius_sun_m, m.gear_ratio
-        w_s = p.par[:, 1]
-        w_c = w_s / m.gear_ratio
-        self.vnom = np.zeros((p.batch, self.ndof))
-        self.vnom[:, 2] = m.radius_sun_m * (w_s - w_c)
-        self.vnom[:, 5] = -m.radius_ring_m * w_c
-        self.vnom[:, 11::3] = (-m.radius_sun_m * (w_s - w_c))[:, None]
+        self.vnom = m.nominal_velocity(1.0)[None, :] * p.par[:, P.SPEED, None]  # nominal rotation
 
     def rhs(self, q, v, t):
         """Accelerations [B, ndof] (Eqs. 1-4 with Eq. 20 load sharing and friction)."""
         par, info = self.par, self.info
         Q = -(q @ self.Kb.T) - (v @ self.Cb.T)      # bearings (Kb, Cb symmetric)
-        Q[:, 2] += par[:, 0] / self.rs              # input torque on the sun
+        Q[:, dof(SUN, 2)] += par[:, P.TORQUE] / self.rs  # input torque on the sun
         delta, ddelta = q @ self.Jf.T, v @ self.Jf.T  # [B, 2N]
         vt = v + self.vnom
         g0v, g1v = vt @ self.G0f.T, vt @ self.G1f.T
-        w_rel = par[0, 1] * (1 - 1 / self.ratio)
-        pitch = info[self.mt, 2]
+        w_rel = par[0, P.SPEED] * (1 - 1 / self.ratio)
+        pitch = info[self.mt, MI.PITCH]
         pos = np.mod(self.xi0 + self.rs * w_rel * t, pitch)
-        slots = np.arange(int(info[:, 3].max()))  # the pair slots the kernel evaluates
-        rho = info[self.mt, 0][:, None] + pos[:, None] + slots[None, :] * pitch[:, None]  # [2N, S]
-        inpath = (slots[None, :] < info[self.mt, 3][:, None]) & (rho <= info[self.mt, 1][:, None])
+        slots = np.arange(int(info[:, MI.SLOTS].max()))  # the pair slots the kernel evaluates
+        rho = info[self.mt, MI.START][:, None] + pos[:, None] + slots[None, :] * pitch[:, None]  # [2N, S]
+        inpath = (slots[None, :] < info[self.mt, MI.SLOTS][:, None]) & (rho <= info[self.mt, MI.END][:, None])
         n = self.tab_k.shape[2]
-        idx = (rho - info[self.mt, 4][:, None]) / info[self.mt, 5][:, None]
+        idx = (rho - info[self.mt, MI.TAB0][:, None]) / info[self.mt, MI.TAB_DX][:, None]
         i0 = np.minimum(idx.astype(int), n - 2)
         f = np.minimum(idx - i0, 1.0)
         mt = self.mt[:, None]
@@ -56,25 +55,27 @@ class NumpyDynamics:
         k = np.where(inpath, k, 0.0)
         active = inpath & (delta[..., None] > e)
         k_act = np.sum(np.where(active, k, 0.0), -1)
-        c_mesh = np.where(self.mt[None, :] == 0, par[:, 4:5], par[:, 5:6])
+        c_mesh = np.where(self.mt[None, :] == 0, par[:, P.C_SP, None], par[:, P.C_RP, None])
         with np.errstate(divide="ignore", invalid="ignore"):
             fi = k * (delta[..., None] - e) + (c_mesh * ddelta)[..., None] * k / k_act[..., None]
         fi = np.where(active, np.maximum(fi, 0.0), 0.0)
         vs = g0v[..., None] + rho[None] * g1v[..., None]
-        x = vs * par[:, 3, None, None]  # par[:, 3] = 1 / v0
-        fr = -par[:, 2, None, None] * fi * x / np.sqrt(1 + x * x)
+        x = vs * par[:, P.INV_V0, None, None]
+        fr = -par[:, P.MU, None, None] * fi * x / np.sqrt(1 + x * x)
         F = fi.sum(-1)
         Q += fr.sum(-1) @ self.G0f + (fr * rho[None]).sum(-1) @ self.G1f - F @ self.Jf
         return Q * self.minv
 
     def step(self, q, v, t, dt, t_next=None):
-        """One classical RK4 step of the second-order system from t to ``t_next`` (default
-        t + dt); the kernel ends step n at t0 + (n + 1) dt, the same expression as the start
-        of step n + 1, so that both evaluate the stiffness at the same instant."""
+        """One step of the tableau :data:`~taichi_wear.dynamics.rk4.RK4` (classical RK4) of the
+        second-order system from t to ``t_next`` (default t + dt); the kernel ends step n at
+        t0 + (n + 1) dt, the same expression as the start of step n + 1, so that both
+        evaluate the stiffness at the same instant."""
         t_next = t + dt if t_next is None else t_next
-        k1q, k1v = v, self.rhs(q, v, t)
-        k2q, k2v = v + 0.5 * dt * k1v, self.rhs(q + 0.5 * dt * k1q, v + 0.5 * dt * k1v, t + 0.5 * dt)
-        k3q, k3v = v + 0.5 * dt * k2v, self.rhs(q + 0.5 * dt * k2q, v + 0.5 * dt * k2v, t + 0.5 * dt)
-        k4q, k4v = v + dt * k3v, self.rhs(q + dt * k3q, v + dt * k3v, t_next)
-        return (q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q),
-                v + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v))
+        kq, kv = np.zeros_like(q), np.zeros_like(v)
+        sq, sv = np.zeros_like(q), np.zeros_like(v)
+        for c, w in zip(RK4.c, RK4.b_numerator):
+            qs, vs = q + (c * dt) * kq, v + (c * dt) * kv
+            kq, kv = vs, self.rhs(qs, vs, t_next if c == 1.0 else t + c * dt)
+            sq, sv = sq + w * kq, sv + w * kv
+        return q + (dt / RK4.b_denominator) * sq, v + (dt / RK4.b_denominator) * sv

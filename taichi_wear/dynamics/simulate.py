@@ -9,6 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..geometry import N_FLANKS
+from ..layouts import Energy, GeoScalar, MeshInfo, SampleParam, Stat
 from .model import PlanetaryModel, build_model
 
 DEFAULT_STEPS_PER_PERIOD = 256   # dt = T_mesh / 256 ~ 8 us; convergence: tests/test_dynamics.py
@@ -25,20 +26,14 @@ class MeshTables:
 
     k_N_per_m: np.ndarray   # [B, 2, n_tab]
     e_m: np.ndarray         # [B, 2, n_tab]
-    info: np.ndarray        # [2, 6]: roll start, roll end, base pitch, slots, table rho0, drho
+    info: np.ndarray        # [2, MeshInfo]: contact and table bookkeeping of each mesh type
     pitch_roll_m: np.ndarray  # [2] roll of the pitch point on gear 1
-
-    def kernel_info(self) -> np.ndarray:
-        """``info`` with the table spacing replaced by its inverse [1/m], for the kernel."""
-        out = self.info.copy()
-        out[:, 5] = 1.0 / out[:, 5]
-        return np.concatenate([out, 1.0 / out[:, 2:3]], axis=1)  # + 1 / base pitch
 
     def mean_mesh_stiffness_N_per_m(self) -> np.ndarray:
         """[B, 2] mean over a mesh period, (1/p_b) int k(rho) drho."""
-        drho = self.info[:, 5]
+        drho = self.info[:, MeshInfo.TAB_DX]
         integral = np.trapezoid(self.k_N_per_m, dx=1.0, axis=-1) * drho
-        return integral / self.info[:, 2]
+        return integral / self.info[:, MeshInfo.PITCH]
 
     def period_curves(self, n_positions: int = 128):
         """Pair stiffness [B, 2, n_pos, 3] and profile error over one mesh period, from the
@@ -47,7 +42,9 @@ class MeshTables:
         k = np.zeros((B, 2, n_positions, 3))
         e = np.zeros_like(k)
         for mt in range(2):
-            start, end, pitch, slots, x0, dx = self.info[mt]
+            I = self.info[mt]
+            start, end, pitch, slots, x0, dx = (I[c] for c in (MeshInfo.START, MeshInfo.END, MeshInfo.PITCH,
+                                                                MeshInfo.SLOTS, MeshInfo.TAB0, MeshInfo.TAB_DX))
             xi = np.arange(n_positions) * pitch / n_positions
             for j in range(int(slots)):
                 rho = start + xi + j * pitch
@@ -73,7 +70,9 @@ def mesh_tables(gs, wear_m: np.ndarray | None = None, n_table: int = DEFAULT_TAB
         k = np.empty((batch, 2, n_table))
         k[:, 0] = gs.mesh_stiffness_sp_N_per_m
         k[:, 1] = gs.mesh_stiffness_rp_N_per_m
-        info = np.array([[0.0, 1.0, 1.0, 1, 0.0, 1.0 / (n_table - 1)]] * 2)
+        dx = 1.0 / (n_table - 1)  # a unit "path of contact" with one pair always in contact
+        info = MeshInfo.pack(start=[0.0, 0.0], end=1.0, pitch=1.0, slots=1, tab0=0.0, tab_dx=dx, tab_inv_dx=1 / dx,
+                             inv_pitch=1.0)
         return MeshTables(k, np.zeros_like(k), info, np.array([0.5, 0.5]))
     from ..geometry import PlanetaryGeometry
     from ..stiffness.reference import flank_wear_at
@@ -86,16 +85,19 @@ def mesh_tables(gs, wear_m: np.ndarray | None = None, n_table: int = DEFAULT_TAB
     B = wear_m.shape[0]
     k = np.empty((B, 2, n_table))
     e = np.empty((B, 2, n_table))
-    info = np.empty((2, 6))
     pitch = np.empty(2)
+    cols = []
     for mt, mesh in enumerate((geo.sp, geo.rp)):
         rho = np.linspace(mesh.roll_start_m, mesh.roll_end_m, n_table)
         k[:, mt] = pair_stiffness_at(geo, gs.material, mesh.name, rho, wear_m, n_quadrature)
-        e[:, mt] = (flank_wear_at(wear_m[:, mesh.flank1], *grid[mesh.flank1], rho[None])
-                    + flank_wear_at(wear_m[:, mesh.flank2], *grid[mesh.flank2], mesh.roll2_m(rho)[None]))
-        info[mt] = [mesh.roll_start_m, mesh.roll_end_m, mesh.base_pitch_m, mesh.n_pair_slots,
-                    rho[0], rho[1] - rho[0]]
+        e[:, mt] = (flank_wear_at(wear_m[:, mesh.flank1], grid[mesh.flank1], rho[None])
+                    + flank_wear_at(wear_m[:, mesh.flank2], grid[mesh.flank2], mesh.roll2_m(rho)[None]))
+        dx = rho[1] - rho[0]
+        cols.append(dict(start=mesh.roll_start_m, end=mesh.roll_end_m, pitch=mesh.base_pitch_m,
+                         slots=mesh.n_pair_slots, tab0=rho[0], tab_dx=dx, tab_inv_dx=1.0 / dx,
+                         inv_pitch=1.0 / mesh.base_pitch_m))
         pitch[mt] = mesh.tooth1.base_radius_m * math.tan(mesh.pressure_angle_rad)
+    info = MeshInfo.pack(**{key: [c[key] for c in cols] for key in cols[0]})
     return MeshTables(k, e, info, pitch)
 
 
@@ -116,7 +118,7 @@ def mesh_phases(gs, tables: MeshTables) -> np.ndarray:
     gamma = np.mod(np.arange(N) * zs / N, 1.0)
     xi = np.empty(2 * N)
     for mt in range(2):
-        pitch, start = info[mt, 2], info[mt, 0]
+        pitch, start = info[mt, MeshInfo.PITCH], info[mt, MeshInfo.START]
         offset = 0.0 if (mt == 0 or zp % 2 == 1) else 0.5 * pitch
         xi[mt * N:(mt + 1) * N] = np.mod(tables.pitch_roll_m[mt] - start + offset - gamma * pitch, pitch)
     return xi
@@ -137,7 +139,7 @@ def min_stable_steps(gs, stability_limit: float = 2.5) -> int:
         f_mesh = gs.mesh_frequency_Hz
     else:
         w_rel = gs.operating.input_speed_rpm * 2 * np.pi / 60 * (1 - 1 / m.gear_ratio)
-        f_mesh = m.radius_sun_m * w_rel / tab.info[0, 2]
+        f_mesh = m.radius_sun_m * w_rel / tab.info[0, MeshInfo.PITCH]
     return int(np.ceil(2 * np.pi * f.max() / f_mesh / stability_limit))
 
 
@@ -223,14 +225,16 @@ class DynamicsProblem:
         c_sp = 2 * zeta * np.sqrt(k_mean[:, 0] * m.mesh_mass_kg[0])  # Eq. 16
         c_rp = 2 * zeta * np.sqrt(k_mean[:, 1] * m.mesh_mass_kg[1])
         speed = self.inputs.input_speed_rpm * 2 * np.pi / 60
-        self.par = np.stack([self.inputs.input_torque_Nm, speed, self.inputs.friction_coefficient,
-                             1.0 / self.inputs.friction_velocity_scale_m_per_s, c_sp, c_rp], axis=1)
+        self.par = SampleParam.pack(torque=self.inputs.input_torque_Nm, speed=speed,
+                                    mu=self.inputs.friction_coefficient,
+                                    inv_v0=1.0 / self.inputs.friction_velocity_scale_m_per_s, c_sp=c_sp, c_rp=c_rp)
         self.xi0 = mesh_phases(self.gs, self.tables)
-        self.geo = np.array([m.radius_sun_m, m.radius_ring_m, m.radius_carrier_m, m.radius_planet_m,
-                             m.gear_ratio, m.planet_bearing_k, m.planet_bearing_c])
+        self.geo = GeoScalar.pack(r_sun=m.radius_sun_m, r_ring=m.radius_ring_m, r_carrier=m.radius_carrier_m,
+                                  r_planet=m.radius_planet_m, ratio=m.gear_ratio, k_planet=m.planet_bearing_k,
+                                  c_planet=m.planet_bearing_c)
         # mesh frequency: z_s (w_s - w_c) / 2 pi = roll speed / base pitch
         w_rel = speed * (1 - 1 / m.gear_ratio)
-        self.mesh_frequency_Hz = m.radius_sun_m * w_rel / self.tables.info[0, 2]
+        self.mesh_frequency_Hz = m.radius_sun_m * w_rel / self.tables.info[0, MeshInfo.PITCH]
         if self.gs.kind == "lumped":
             self.mesh_frequency_Hz = np.full(self.batch, self.gs.mesh_frequency_Hz)
 
@@ -264,11 +268,12 @@ class DynamicsProblem:
 
         With ``wear_m`` [B, 4, n_prof] (the current flank wear, for the worn radii of
         curvature) the contact-pressure and sliding integrals of every flank point over the
-        recorded periods are returned in ``extras["wear_integrals"]`` [B, 4, n_prof, 6]
-        (see ``kernels.accumulate_flank``).
+        recorded periods are returned in ``extras["wear_integrals"]`` [B, 4, n_prof, WearIntegral]
+        (``wear.kernels.func_accumulate_flank``).
         """
         from ..backend import cpu_threads
-        from .kernels import N_HARM, N_STATS, channel_names, integrator, n_channels
+        from ..layouts import FlankGrid, HertzConst, PairContact, WearIntegral
+        from .kernels import N_HARM, channel_names, integrator, n_channels
 
         m = self.model
         N = m.n_planets
@@ -281,9 +286,9 @@ class DynamicsProblem:
         record_from = (n_periods - record_periods) * steps_per_period
         n_rec = n_steps - record_from
         B, nch, dt_ = self.batch, n_channels(N), self.dtype
-        stats = np.zeros((B, nch, N_STATS), dt_)
+        stats = np.zeros((B, nch, Stat.size()), dt_)
         harm = np.zeros((B, 2, N_HARM, 2), dt_)
-        energy = np.zeros((B, 4), dt_)
+        energy = np.zeros((B, Energy.size()), dt_)
         ser = np.zeros((B, n_rec if series else 0, nch), dt_)
         q = np.ascontiguousarray(self.q, dt_)
         v = np.ascontiguousarray(self.v, dt_)
@@ -292,34 +297,35 @@ class DynamicsProblem:
             from ..geometry import PlanetaryGeometry
             from ..stiffness.tvms import flank_grid
             from ..wear.archard import effective_modulus_Pa
-            from .kernels import hertz_constants, kernel_flank_grid
+            from ..wear.kernels import hertz_constants
 
             geo = PlanetaryGeometry.from_gearset(self.gs)
             wprof = np.ascontiguousarray(wear_m, dt_)
-            wgrid = kernel_flank_grid(flank_grid(geo, wprof.shape[2]))
+            wgrid = flank_grid(geo, wprof.shape[2])
             mat = self.gs.material
-            wpar = np.array(hertz_constants(effective_modulus_Pa(mat.youngs_modulus_Pa, mat.poisson_ratio),
-                                            geo.face_width_m, geo.sp.line_of_action_m, geo.rp.line_of_action_m))
-            wacc = np.zeros(wprof.shape + (6,), dt_)
-        else:
-            wprof, wgrid, wpar, wacc = (np.zeros((B, 4, 2), dt_), np.ones((4, 3), dt_),
-                                        np.zeros(4, dt_), np.zeros((B, 4, 2, 6), dt_))
-        kb = m.bearing_k.ravel()
-        cb = m.bearing_c.ravel()
+            wpar = hertz_constants(effective_modulus_Pa(mat.youngs_modulus_Pa, mat.poisson_ratio),
+                                   geo.face_width_m, geo.sp.line_of_action_m, geo.rp.line_of_action_m)
+            wacc = np.zeros(wprof.shape + (WearIntegral.size(),), dt_)
+        else:  # placeholders of the right rank: the kernel variant without wear never reads them
+            wprof, wgrid = np.zeros((B, 4, 2), dt_), np.ones((4, FlankGrid.size()), dt_)
+            wpar, wacc = np.zeros(HertzConst.size(), dt_), np.zeros((B, 4, 2, WearIntegral.size()), dt_)
         c = lambda a: np.ascontiguousarray(a, dt_)  # noqa: E731
-        slots = int(self.tables.info[:, 3].max())
+        slots = int(self.tables.info[:, MeshInfo.SLOTS].max())
         # CPU: 512 iterations per thread (Taichi's smallest CPU block), samples spread evenly
         # over them; GPU: one thread per sample
         todo = np.arange(B, dtype=np.int32) if samples is None else np.arange(B, dtype=np.int32)[samples]
         n_workers = 512 * cpu_threads() if self.arch == "cpu" else max(len(todo), 1)
-        scratch = np.zeros((B, 6 * N * slots if with_wear else 1), dt_)
-        integrator(self.precision)[0](
-            N, slots, with_wear, q, v, c(self.par), c(np.stack([self.tables.k_N_per_m, self.tables.e_m], axis=-1)),
-            c(self._row_cs), c(self._row_scalars),
-            c(1.0 / m.mass_kg), c(kb), c(cb), c(self.geo), c(self.tables.kernel_info()), c(self.xi0),
-            c(np.cos(m.psi_rad)), c(np.sin(m.psi_rad)),
-            self.t, dt, n_steps, record_from, 2 * np.pi * f_mesh, n_workers, stats, harm, energy, ser,
-            c(wprof), c(wgrid), c(wpar), wacc, scratch, np.ascontiguousarray(todo))
+        scratch = np.zeros((B, 2 * N * slots * PairContact.size() if with_wear else 1), dt_)
+        integrator(self.precision)(
+            N=N, S=slots, wear=with_wear, q_io=q, v_io=v, par=c(self.par),
+            tab=c(np.stack([self.tables.k_N_per_m, self.tables.e_m], axis=-1)),
+            mcs=c(self._row_cs), rg=c(self._row_scalars), minv=c(1.0 / m.mass_kg), kb=c(m.bearing_k.ravel()),
+            cb=c(m.bearing_c.ravel()), geo=c(self.geo), minfo=c(self.tables.info), xi0=c(self.xi0),
+            cpsi=c(np.cos(m.psi_rad)), spsi=c(np.sin(m.psi_rad)),
+            t0=self.t, dt=dt, n_steps=n_steps, record_from=record_from, w_mesh=2 * np.pi * f_mesh,
+            n_workers=n_workers, stats=stats, harm=harm, energy=energy, series=ser,
+            wprof=c(wprof), wgrid=c(wgrid), wpar=c(wpar), wacc=wacc, scratch=scratch,
+            todo=np.ascontiguousarray(todo))
         self.q, self.v = q.astype(float), v.astype(float)
         self.t += n_steps * dt
         s = stats.astype(float)
@@ -331,13 +337,13 @@ class DynamicsProblem:
             energy[skipped] = np.nan
             ser[skipped] = np.nan
         n_avg = n_rec if n_rec > 0 else np.nan  # nothing recorded: NaN statistics
-        mean = s[..., 0] / n_avg
-        var = np.maximum(s[..., 1] / n_avg - mean**2, 0.0)
+        mean = s[..., Stat.SUM] / n_avg
+        var = np.maximum(s[..., Stat.SUM_SQ] / n_avg - mean**2, 0.0)
         T = n_avg * dt
-        power = {k: energy[:, i].astype(float) / T for i, k in enumerate(("input", "output", "friction", "damping"))}
+        power = {e.name.lower(): energy[:, e].astype(float) / T for e in Energy}
         return DynamicsResult(
-            channels=channel_names(N), mean=mean, std=np.sqrt(var), min=s[..., 2], max=s[..., 3],
-            rms=np.sqrt(s[..., 1] / n_avg),
+            channels=channel_names(N), mean=mean, std=np.sqrt(var), min=s[..., Stat.MIN], max=s[..., Stat.MAX],
+            rms=np.sqrt(s[..., Stat.SUM_SQ] / n_avg),
             dte_harmonics_m=2.0 / n_avg * np.hypot(harm[..., 0], harm[..., 1]).astype(float),
             power_W=power, q_m=self.q, v_m_per_s=self.v, t_end_s=self.t, dt_s=dt,
             mesh_frequency_Hz=self.mesh_frequency_Hz, series=ser.astype(float) if series else None,

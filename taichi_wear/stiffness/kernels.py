@@ -8,6 +8,7 @@ lever arm, the sums): 4x faster than evaluating the trigonometry per sample.
 """
 
 from ..backend import ti
+from ..layouts import FlankGrid
 from .tooth import (C_COS_G, C_HC, C_SIN_G, C_TAN_G, C_XC, P_FL, P_FM, P_FP, P_FQ, P_HAS_FILLET,
                     P_INTERNAL, P_RF, P_ROOT_HALF, P_ROOT_LEN, P_SF, P_X_ROOT, S_H, S_ROLL, S_WEIGHT, S_X)
 
@@ -21,7 +22,7 @@ def func_flank_wear(wear: ti.template(), grid: ti.template(), b, flank, rho):
     val = 0.0
     if flank >= 0:
         n = wear.shape[2]
-        idx = (rho - grid[flank, 0]) / grid[flank, 1]
+        idx = (rho - grid[flank, FlankGrid.ROLL0]) / grid[flank, FlankGrid.DROLL]
         if idx >= 0.0 and idx <= n - 1:
             i0 = ti.min(ti.max(int(ti.floor(idx)), 0), n - 2)
             f = idx - i0
@@ -37,7 +38,7 @@ def kernel_tooth_compliances(
     roll: ti.types.ndarray(dtype=f64, ndim=2),     # [n_s, n_teeth] contact roll on each tooth (m)
     flanks: ti.types.ndarray(dtype=ti.i32, ndim=2),  # [n_teeth, 2] contact and back flank (-1: none)
     wear: ti.types.ndarray(dtype=f64, ndim=3),     # [B, 4, n_prof] flank wear (m)
-    grid: ti.types.ndarray(dtype=f64, ndim=2),     # [4, 2] flank roll0, droll (m)
+    grid: ti.types.ndarray(dtype=f64, ndim=2),     # [4, FlankGrid] wear grid of each flank
     nodes: ti.types.ndarray(dtype=f64, ndim=1),    # Gauss-Legendre on [0, 1]
     weights: ti.types.ndarray(dtype=f64, ndim=1),
     E: f64, G: f64, B: f64,

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..layouts import FlankGrid
 from . import sainsot
 from .tooth import (C_COS_G, C_HC, C_SIN_G, C_TAN_G, C_XC, P_FL, P_FQ, P_HAS_FILLET, P_INTERNAL,
                     P_RF, P_ROOT_HALF, P_ROOT_LEN, P_SF, P_X_ROOT, S_H, S_ROLL, S_WEIGHT, S_X,
@@ -27,11 +28,12 @@ from .tooth import (C_COS_G, C_HC, C_SIN_G, C_TAN_G, C_XC, P_FL, P_FQ, P_HAS_FIL
 TERMS = ("bending", "shear", "axial", "fillet")
 
 
-def flank_wear_at(profiles_m: np.ndarray, roll0_m: float, droll_m: float, rho_m: np.ndarray) -> np.ndarray:
+def flank_wear_at(profiles_m: np.ndarray, grid_row: np.ndarray, rho_m: np.ndarray) -> np.ndarray:
     """Wear depth [m] of a flank at roll distances rho: linear between grid points, zero
-    outside the active flank.  ``profiles_m`` [B, n]; ``rho_m`` [B or 1, ...]."""
+    outside the active flank.  ``profiles_m`` [B, n]; ``grid_row`` the flank's
+    :class:`~taichi_wear.layouts.FlankGrid` row; ``rho_m`` [B or 1, ...]."""
     n = profiles_m.shape[-1]
-    idx = (rho_m - roll0_m) / droll_m
+    idx = (rho_m - grid_row[FlankGrid.ROLL0]) / grid_row[FlankGrid.DROLL]
     valid = (idx >= 0.0) & (idx <= n - 1)
     i0 = np.clip(np.floor(idx), 0, n - 2).astype(np.int64)
     f = idx - i0
@@ -45,7 +47,7 @@ def tooth_compliances(par, roll_m, wear_m, flank_grid, contact_flank, back_flank
     """Bending, shear, axial and fillet-foundation compliance [m/N] of one tooth.
 
     par: tooth constants (:func:`tooth_parameters`); roll_m [n_s]: roll distance of the
-    contact on this tooth; wear_m [B, 4, n_prof]; flank_grid [4, 2] (roll0, droll);
+    contact on this tooth; wear_m [B, 4, n_prof]; flank_grid [4, FlankGrid];
     back_flank = -1 for none.  Returns [B, n_s, 4].
     """
     E, G, B = youngs_modulus_Pa, shear_modulus_Pa, face_width_m
@@ -54,7 +56,7 @@ def tooth_compliances(par, roll_m, wear_m, flank_grid, contact_flank, back_flank
     def wear(flank, rho):
         if flank < 0:
             return np.zeros(wear_m.shape[:1] + rho.shape[1:])
-        return flank_wear_at(wear_m[:, flank], flank_grid[flank, 0], flank_grid[flank, 1], rho)
+        return flank_wear_at(wear_m[:, flank], flank_grid[flank], rho)
 
     contact, sec = beam_sections(par, roll_m, nodes, weights)  # wear-independent geometry
     Xc, cg, sg = contact[None, :, C_XC], contact[None, :, C_COS_G], contact[None, :, C_SIN_G]

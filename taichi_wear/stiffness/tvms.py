@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..geometry import N_FLANKS, Mesh, PlanetaryGeometry
+from ..layouts import FlankGrid
 from . import load_sharing, reference
 from .tooth import beam_sections, gauss_legendre, hertz_stiffness_N_per_m, tooth_parameters
 
@@ -51,8 +52,11 @@ class MeshStiffness:
 
 
 def flank_grid(geo: PlanetaryGeometry, n_profile: int) -> np.ndarray:
-    """[4, 2]: first roll distance and spacing [m] of each flank's wear grid."""
-    return np.array([[f.roll_min_m, (f.roll_max_m - f.roll_min_m) / (n_profile - 1)] for f in geo.flanks])
+    """[4, FlankGrid]: first roll distance, spacing [m] and its inverse [1/m] of each flank's
+    wear grid of ``n_profile`` points."""
+    roll0 = np.array([f.roll_min_m for f in geo.flanks])
+    droll = np.array([(f.roll_max_m - f.roll_min_m) / (n_profile - 1) for f in geo.flanks])
+    return FlankGrid.pack(roll0=roll0, droll=droll, inv_droll=1.0 / droll)
 
 
 def _compliances(geo, material, mesh: Mesh, rolls, wear_m, n_quadrature, backend):
@@ -102,8 +106,8 @@ def mesh_stiffness(geo: PlanetaryGeometry, material, mesh_name: str, wear_m: np.
     out = _compliances(geo, material, mesh, rolls, wear_m, n_quadrature, backend)
     grid = flank_grid(geo, wear_m.shape[2])
     shape = (wear_m.shape[0],) + roll1.shape
-    err = (reference.flank_wear_at(wear_m[:, mesh.flank1], *grid[mesh.flank1], rolls[None, :, 0])
-           + reference.flank_wear_at(wear_m[:, mesh.flank2], *grid[mesh.flank2], rolls[None, :, 1]))
+    err = (reference.flank_wear_at(wear_m[:, mesh.flank1], grid[mesh.flank1], rolls[None, :, 0])
+           + reference.flank_wear_at(wear_m[:, mesh.flank2], grid[mesh.flank2], rolls[None, :, 1]))
     return MeshStiffness(
         mesh=mesh, xi_m=xi, roll1_m=roll1, in_contact=in_contact,
         compliance_m_per_N=out.reshape(shape + (2, 4)),

@@ -12,6 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..layouts import WearIntegral
+
 # Paper Table 3: wear coefficients [m^2/N] of the reciprocating tests (Sec. 3.1): 30 N at
 # 2, 3, 4, 5 Hz, then 3 Hz at 10, 30, 50, 70 N (3 Hz at 30 N appears in both series).
 TABLE3_WEAR_COEFFICIENT_M2_PER_N = {
@@ -69,3 +71,30 @@ def engagements_per_sun_revolution(z_sun: int, z_planet: int, z_ring: int, n_pla
     i = 1 + z_ring / z_sun
     planet = z_sun / z_planet * (1 - 1 / i)
     return np.array([n_planets * (1 - 1 / i), planet, planet, n_planets / i])
+
+
+WEAR_MODELS = ("improved", "classic", "integral")
+
+
+def wear_per_pass(integrals: np.ndarray, passes: float, model: str) -> np.ndarray:
+    """Wear depth per engagement divided by k [Pa m], [B, 4, n_prof], from the contact
+    integrals of the recorded periods ([..., WearIntegral], ``wear.kernels``) over
+    ``passes`` engagements of every flank point.
+
+    improved: mean pressure over the pass x sliding distance (paper Eq. 17, Fig. 4);
+    classic: peak pressure x sliding distance; integral: int p |v_slide| dt per pass.
+    Under a constant load improved = integral (tested).
+    """
+    if model not in WEAR_MODELS:
+        raise ValueError(f"wear_model = {model!r}: must be one of {', '.join(WEAR_MODELS)}")
+    W = integrals
+    slide = W[..., WearIntegral.SLIDE_DT] / passes
+    if model == "integral":
+        return W[..., WearIntegral.P_SLIDE_DT] / passes
+    with np.errstate(divide="ignore", invalid="ignore"):
+        if model == "improved":
+            p = np.where(W[..., WearIntegral.DT] > 0, W[..., WearIntegral.P_DT] / W[..., WearIntegral.DT], 0.0)
+        else:
+            p = np.where(W[..., WearIntegral.PASSES] > 0,
+                         W[..., WearIntegral.P0_PASSES] / W[..., WearIntegral.PASSES], 0.0)
+    return p * slide

@@ -21,10 +21,8 @@ import numpy as np
 
 from ..geometry import FLANK_NAMES, N_FLANKS, PlanetaryGeometry
 from ..stiffness.load_sharing import solve_deflection
-from . import archard
-
-WEAR_MODELS = ("improved", "classic", "integral")
-I_P_DT, I_DT, I_SLIDE_DT, I_PASSES, I_P0_PASSES, I_P_SLIDE_DT = range(6)
+from ..wear import archard
+from ..wear.archard import WEAR_MODELS, wear_per_pass
 
 
 @dataclass(frozen=True)
@@ -50,42 +48,6 @@ class WearSettings:
     def __post_init__(self):
         if self.wear_model not in WEAR_MODELS:
             raise ValueError(f"wear_model = {self.wear_model!r}: must be one of {', '.join(WEAR_MODELS)}")
-
-
-def wear_per_pass(integrals: np.ndarray, passes: float, model: str) -> np.ndarray:
-    """Wear depth per engagement divided by k [Pa m], [B, 4, n_prof], from the contact
-    integrals of the recorded periods (``kernels.accumulate_flank``) over ``passes``
-    engagements of every flank point.
-
-    improved: mean pressure over the pass x sliding distance (paper Eq. 17, Fig. 4);
-    classic: peak pressure x sliding distance; integral: int p |v_slide| dt per pass.
-    Under a constant load improved = integral (tested).
-    """
-    W = integrals
-    slide = W[..., I_SLIDE_DT] / passes
-    if model == "integral":
-        return W[..., I_P_SLIDE_DT] / passes
-    with np.errstate(divide="ignore", invalid="ignore"):
-        if model == "improved":
-            p = np.where(W[..., I_DT] > 0, W[..., I_P_DT] / W[..., I_DT], 0.0)
-        else:
-            p = np.where(W[..., I_PASSES] > 0, W[..., I_P0_PASSES] / W[..., I_PASSES], 0.0)
-    return p * slide
-
-
-def integrals_from_history(history: np.ndarray, flank: int, base_radius_m: float, roll_speed_m_per_s: float,
-                           dt_s: float, grid: np.ndarray, n_profile: int) -> np.ndarray:
-    """Contact integrals [1, 4, n_profile, 6] of one flank from a contact history
-    [n_t, 4] (centre roll m, half-width m, peak pressure Pa, |v_slide| m/s) sampled every
-    ``dt_s``, by the same kernel function the dynamics uses."""
-    from ..backend import ensure_init
-    from ..dynamics.kernels import integrator, kernel_flank_grid
-
-    ensure_init()
-    wacc = np.zeros((1, N_FLANKS, n_profile, 6))
-    integrator("f64")[1](np.ascontiguousarray(history, dtype=np.float64), flank, base_radius_m,
-                         roll_speed_m_per_s, dt_s, kernel_flank_grid(grid), wacc)
-    return wacc
 
 
 @dataclass

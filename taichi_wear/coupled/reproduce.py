@@ -6,7 +6,8 @@ from __future__ import annotations
 import numpy as np
 
 from ..gearset import load_gearset
-from .loop import WearSettings, run_coupled, stages_frame, wear_per_pass
+from ..wear.archard import wear_per_pass
+from .loop import WearSettings, run_coupled, stages_frame
 
 MILESTONES = (1e4, 3e4, 5e4)
 # Paper Tables 4 and 5 at N = 0, 1e4, 3e4, 5e4

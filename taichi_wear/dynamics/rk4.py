@@ -1,0 +1,33 @@
+"""The classical fourth-order Runge-Kutta method (the paper's integrator, Sec. 2.1), declared
+once and used by the Taichi kernel and the NumPy reference alike.
+
+For the second-order system q' = v, v' = a(q, v, t), stage i evaluates
+a(q + c_i dt k_q, v + c_i dt k_v, t + c_i dt) with (k_q, k_v) of stage i - 1 (the classical
+tableau has only subdiagonal entries a_i,i-1 = c_i), and the step ends with
+q += dt / B_DENOMINATOR * sum_i B_NUMERATOR_i k_q,i (likewise v).  The weights are kept as
+integers over a common denominator, 1 2 2 1 / 6, so that both implementations do the same
+floating-point operations.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class ExplicitTableau:
+    c: tuple            # stage times as fractions of the step
+    b_numerator: tuple  # weights b_i = b_numerator_i / b_denominator
+    b_denominator: float
+    order: int
+
+    @property
+    def stages(self) -> int:
+        return len(self.c)
+
+    @property
+    def b(self) -> tuple:
+        return tuple(n / self.b_denominator for n in self.b_numerator)
+
+
+RK4 = ExplicitTableau(c=(0.0, 0.5, 0.5, 1.0), b_numerator=(1.0, 2.0, 2.0, 1.0), b_denominator=6.0, order=4)

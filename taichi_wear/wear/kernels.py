@@ -1,0 +1,140 @@
+"""Contact integrals of the improved Archard model on every flank point (paper Sec. 2.3,
+Eqs. 17-19, Fig. 4; docs/model.md section 5), as Taichi functions that the dynamics kernel
+calls at every recorded time step, and the host-side pieces that go with them.
+
+Layer: below the dynamics.  The dynamics kernel hands each loaded pair's contact (roll,
+load, sliding speed; :class:`~taichi_wear.layouts.PairContact`) to
+:func:`func_accumulate_pair`, which takes the worn radii of curvature, the Hertz line
+contact (Eq. 18) and adds the step's exact integrals to every flank point the contact
+covers (:class:`~taichi_wear.layouts.WearIntegral` columns).  The wear depth per engagement
+follows on the host (:func:`taichi_wear.wear.archard.wear_per_pass`).
+
+The functions are untyped (``ti.func``) so that the float32 and float64 dynamics kernels
+share them; each sample belongs to one thread, so the sums are plain loads and stores
+(``+=`` on a global would be an atomic, a locked compare-and-swap loop).
+"""
+
+
+import numpy as np
+
+from ..backend import ti
+from ..layouts import FlankGrid, HertzConst, WearIntegral
+from ..stiffness.kernels import func_flank_wear
+from .archard import hertz_half_width_m, hertz_peak_pressure_Pa
+
+
+def hertz_constants(effective_modulus_Pa: float, face_width_m: float, line_sp_m: float, line_rp_m: float):
+    """[HertzConst]: lengths of the lines of action (m) and the coefficients of the Hertz line
+    contact of :mod:`taichi_wear.wear.archard` (Eq. 18): half-width a = sqrt(HALF_WIDTH_SQ F R)
+    and peak pressure p0 = PEAK F / a."""
+    return HertzConst.pack(line_sp=line_sp_m, line_rp=line_rp_m,
+                           half_width_sq=float(hertz_half_width_m(1.0, 1.0, face_width_m, effective_modulus_Pa)) ** 2,
+                           peak=float(hertz_peak_pressure_Pa(1.0, 1.0, face_width_m)))
+
+
+@ti.func
+def func_half_disc_strip(u1, u2):
+    """int_u1^u2 sqrt(1 - x^2) dx for -1 <= u1 <= u2 <= 1, with one arcsine:
+    asin u2 - asin u1 = asin(u2 c1 - u1 c2), c = sqrt(1 - u^2), which holds when
+    u1 u2 >= 0 or u1^2 + u2^2 <= 1 (always, for a time step short against the contact
+    zone; two arcsines otherwise).  The difference form also avoids the cancellation
+    of two nearly equal areas."""
+    c1 = ti.sqrt(ti.max(1.0 - u1 * u1, 0.0))
+    c2 = ti.sqrt(ti.max(1.0 - u2 * u2, 0.0))
+    d_asin = 0.0
+    if u1 * u2 >= 0.0 or u1 * u1 + u2 * u2 <= 1.0:
+        d_asin = ti.asin(ti.min(ti.max(u2 * c1 - u1 * c2, -1.0), 1.0))
+    else:
+        d_asin = ti.asin(u2) - ti.asin(u1)
+    return 0.5 * (u2 * c2 - u1 * c1 + d_asin)
+
+
+@ti.func
+def func_accumulate_flank(wgrid: ti.template(), wacc: ti.template(), b, flank,
+                          rho_g, r_b, a, p0, vs_abs, half_step, inv_v):
+    """Add one time step of a contact of half-width a [m] and peak pressure p0 [Pa],
+    centred at roll rho_g [m] of ``flank`` and moving along it at V = 1 / inv_v [m/s],
+    to every flank grid point it covers (improved Archard model, Sec. 2.3, Fig. 4).
+
+    Over the step [t - dt/2, t + dt/2] (half_step = V dt / 2) the centre moves linearly, so
+    each point's normalised position u in the Hertz zone sweeps [u1, u2] and the integrals
+    are exact: time in contact (u2 - u1) h / V, passes (u2 - u1) / 2,
+    int p dt = p0 (A(u2) - A(u1)) h / V with A the area under sqrt(1 - u^2),
+    h = a r_b / rho_j the half-width in roll distance at the point (ds = rho / r_b drho).
+    One division per point: the rest are products with reciprocals
+    (``wgrid`` [4, FlankGrid] holds 1 / spacing)."""
+    n = wacc.shape[2]
+    x0 = wgrid[flank, FlankGrid.ROLL0]
+    inv_dx = wgrid[flank, FlankGrid.INV_DROLL]
+    a_rb = a * r_b
+    inv_a_rb = 1.0 / a_rb
+    h = a_rb / rho_g
+    # candidate points (2 h covers the half-width at any point of the zone for h << rho)
+    j_lo = ti.max(int(ti.ceil((rho_g - 2.0 * h - half_step - x0) * inv_dx)), 0)
+    j_hi = ti.min(int(ti.floor((rho_g + 2.0 * h + half_step - x0) * inv_dx)), n - 1)
+    for j in range(j_lo, j_hi + 1):
+        x = x0 + j * wgrid[flank, FlankGrid.DROLL]
+        inv_hj = x * inv_a_rb  # 1 / half-width in roll at the point itself
+        d = x - rho_g
+        u1 = ti.max((d - half_step) * inv_hj, -1.0)
+        u2 = ti.min((d + half_step) * inv_hj, 1.0)
+        if u2 > u1:
+            hj_v = a_rb / x * inv_v
+            t_in = (u2 - u1) * hj_v
+            p_dt = p0 * func_half_disc_strip(u1, u2) * hj_v
+            passes = 0.5 * (u2 - u1)
+            wacc[b, flank, j, WearIntegral.P_DT] = wacc[b, flank, j, WearIntegral.P_DT] + p_dt
+            wacc[b, flank, j, WearIntegral.DT] = wacc[b, flank, j, WearIntegral.DT] + t_in
+            wacc[b, flank, j, WearIntegral.SLIDE_DT] = wacc[b, flank, j, WearIntegral.SLIDE_DT] + vs_abs * t_in
+            wacc[b, flank, j, WearIntegral.PASSES] = wacc[b, flank, j, WearIntegral.PASSES] + passes
+            wacc[b, flank, j, WearIntegral.P0_PASSES] = wacc[b, flank, j, WearIntegral.P0_PASSES] + p0 * passes
+            wacc[b, flank, j, WearIntegral.P_SLIDE_DT] = wacc[b, flank, j, WearIntegral.P_SLIDE_DT] + vs_abs * p_dt
+
+
+@ti.func
+def func_accumulate_pair(wprof: ti.template(), wgrid: ti.template(), wpar: ti.template(), wacc: ti.template(),
+                         b, ring_mesh, rho1, force, vs_abs, r_b_sun, r_b_ring, r_b_planet, half_step, inv_v):
+    """One recorded step of a loaded tooth pair on both of its flanks.
+
+    ``ring_mesh`` False: sun (flank 0, convex) on the planet's flank 1; True: ring (flank 3,
+    concave) on the planet's flank 2.  ``rho1`` [m] is the contact roll on gear 1, the
+    planet's roll follows from the line of action; base radii [m].  Radii of curvature
+    of the worn profiles rho - e (the ring's concave rho + e), reduced radius
+    1/R = sgn/r1 + 1/r2 and the Hertz half-width and peak pressure (Eq. 18)."""
+    f1, f2, sgn, line, r_b1 = 0, 1, 1.0, wpar[HertzConst.LINE_SP], r_b_sun
+    if ring_mesh:
+        f1, f2, sgn, line, r_b1 = 3, 2, -1.0, wpar[HertzConst.LINE_RP], r_b_ring
+    rho2 = sgn * (line - rho1)
+    r1 = rho1 - sgn * func_flank_wear(wprof, wgrid, b, f1, rho1)
+    r2 = rho2 - func_flank_wear(wprof, wgrid, b, f2, rho2)
+    R = r1 * r2 / (sgn * r2 + r1)  # Eq. 18, worn radii
+    hw = ti.sqrt(wpar[HertzConst.HALF_WIDTH_SQ] * force * R)  # Hertz half-width
+    p0 = wpar[HertzConst.PEAK] * force / hw
+    func_accumulate_flank(wgrid, wacc, b, f1, rho1, r_b1, hw, p0, vs_abs, half_step, inv_v)
+    func_accumulate_flank(wgrid, wacc, b, f2, rho2, r_b_planet, hw, p0, vs_abs, half_step, inv_v)
+
+
+@ti.kernel
+def kernel_contact_history(hist: ti.types.ndarray(dtype=ti.f64, ndim=2), flank: ti.template(), r_b: ti.f64,
+                           roll_speed: ti.f64, dt: ti.f64, wgrid: ti.types.ndarray(dtype=ti.f64, ndim=2),
+                           wacc: ti.types.ndarray(dtype=ti.f64, ndim=4)):
+    """Wear integrals of one flank from a contact history [n_t, 4]: centre roll (m),
+    half-width (m), peak pressure (Pa), |v_slide| (m/s) at steps dt apart (sample 0)."""
+    for _ in range(1):
+        for k in range(hist.shape[0]):
+            func_accumulate_flank(wgrid, wacc, 0, flank, hist[k, 0], r_b, hist[k, 1], hist[k, 2], hist[k, 3],
+                                  0.5 * roll_speed * dt, 1.0 / roll_speed)
+
+
+def integrals_from_history(history: np.ndarray, flank: int, base_radius_m: float, roll_speed_m_per_s: float,
+                           dt_s: float, grid: np.ndarray, n_profile: int) -> np.ndarray:
+    """Contact integrals [1, 4, n_profile, WearIntegral] of one flank from a contact history
+    [n_t, 4] (centre roll m, half-width m, peak pressure Pa, |v_slide| m/s) sampled every
+    ``dt_s``, by the same function the dynamics kernel uses; ``grid`` [4, FlankGrid]."""
+    from ..backend import ensure_init
+
+    ensure_init()
+    wacc = np.zeros((1, 4, n_profile, WearIntegral.size()))
+    kernel_contact_history(np.ascontiguousarray(history, dtype=np.float64), flank, base_radius_m,
+                           roll_speed_m_per_s, dt_s, np.ascontiguousarray(grid, dtype=np.float64), wacc)
+    return wacc
