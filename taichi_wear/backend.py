@@ -1,7 +1,10 @@
 """The one place that imports and initialises Taichi.
 
-Taichi prints a banner on import and on ``ti.init`` to stdout; both are sent to stderr here
-so that ``--json`` output stays parseable.  The offline cache stays on (warm starts ~1 s).
+Taichi prints a banner on import and on ``ti.init``, and log lines, on the process's own
+stdout and stderr.  They are kept out of a user's terminal unless asked for
+(``taichi-wear --verbose`` or ``TAICHI_WEAR_VERBOSE=1``, which send them to stderr, so that
+``--json`` output on stdout stays parseable); when an import or an initialisation fails,
+what Taichi printed is shown with the error.  The offline cache stays on (warm starts ~1 s).
 
 Floating point: ``fast_math`` is on by default.  It lets Taichi's and LLVM's optimisers
 simplify and reorder floating-point expressions within a sample, which makes the dynamics
@@ -10,35 +13,70 @@ of the last bits, and stay bitwise independent of batch size, position in the ba
 thread count (each sample runs the same compiled code, tests/test_dynamics.py).  It does
 not give fused multiply-adds: Taichi 1.7's CPU JIT passes the fast-math options to the
 IR optimiser only and generates code with LLVM's default target options, and the dynamics
-kernel's machine code holds no FMA instruction (checked by disassembly, README).
+kernel's machine code holds no FMA instruction (checked by disassembly, docs/performance.md).
 ``TAICHI_WEAR_STRICT_FP=1`` (or ``init(fast_math=False)``) gives strict IEEE arithmetic.
 """
 
 from __future__ import annotations
 
 import contextlib
+import io
 import os
 import sys
+import tempfile
 
 os.environ.setdefault("TI_SKIP_VERSION_CHECK", "ON")  # no network check at import
+os.environ.setdefault("TI_ENABLE_PYBUF", "0")  # no kernel print buffer (we print nothing from kernels)
+
+
+def verbose() -> bool:
+    return os.environ.get("TAICHI_WEAR_VERBOSE", "").strip().lower() not in ("", "0", "false", "no")
+
+
+def set_verbose(on: bool = True) -> None:
+    """Show (True) or hide (False) Taichi's own output from now on."""
+    os.environ["TAICHI_WEAR_VERBOSE"] = "1" if on else "0"
 
 
 @contextlib.contextmanager
-def stdout_to_stderr():
-    """Send Python's sys.stdout and file descriptor 1 (C++ writes) to stderr."""
+def taichi_output():
+    """Around Taichi calls that print (from Python or C++): the output goes to stderr
+    (verbose) or to a temporary file that is shown on stderr only if the block raises."""
     sys.stdout.flush()
-    saved = os.dup(1)
+    sys.stderr.flush()
+    saved = os.dup(1), os.dup(2)
+    sink = None if verbose() else tempfile.TemporaryFile()
+    py_sink = io.StringIO()
     try:
-        os.dup2(2, 1)
-        with contextlib.redirect_stdout(sys.stderr):
-            yield
+        with contextlib.ExitStack() as stack:
+            if sink is None:
+                os.dup2(2, 1)
+                stack.enter_context(contextlib.redirect_stdout(sys.stderr))
+            else:
+                os.dup2(sink.fileno(), 1)
+                os.dup2(sink.fileno(), 2)
+                stack.enter_context(contextlib.redirect_stdout(py_sink))
+                stack.enter_context(contextlib.redirect_stderr(py_sink))
+            try:
+                yield
+            finally:
+                sys.stdout.flush()
+                sys.stderr.flush()
+                os.dup2(saved[0], 1)
+                os.dup2(saved[1], 2)
+    except BaseException:
+        if sink is not None:
+            sink.seek(0)
+            sys.stderr.write(sink.read().decode(errors="replace") + py_sink.getvalue())
+        raise
     finally:
-        sys.stdout.flush()
-        os.dup2(saved, 1)
-        os.close(saved)
+        for fd in saved:
+            os.close(fd)
+        if sink is not None:
+            sink.close()
 
 
-with stdout_to_stderr():
+with taichi_output():
     import taichi as ti  # noqa: E402
 
 ARCHS = {"cpu": ti.cpu, "cuda": ti.cuda, "vulkan": ti.vulkan}
@@ -70,7 +108,7 @@ def init(arch: str = "cpu", threads: int | None = None, offline_cache: bool = Tr
                   offline_cache=offline_cache)
     if threads:
         kwargs["cpu_max_num_threads"] = int(threads)
-    with stdout_to_stderr():
+    with taichi_output():
         if _state:
             ti.reset()
         ti.init(**kwargs)

@@ -1,38 +1,145 @@
 """The ``taichi-wear`` command line: a thin shell over the library.
 
-Each command parses options, calls the library and turns :class:`SpecError` into a
-one-line message on stderr with exit code 2.
+Each command parses options (choices as enums, ranges from :mod:`taichi_wear.limits`,
+defaults from the library), calls the library, and one error wrapper turns library errors,
+bad paths and unreadable files into a one-line message on stderr with exit code 2.
 """
 
 from __future__ import annotations
 
+import enum
+import functools
 import json
+import os
 import sys
-
-import numpy as np
 from pathlib import Path
 from typing import List, Optional
 
+import numpy as np
 import typer
+from typer._click import exceptions as click_exceptions  # typer's own (vendored) Click
+from typer.core import TyperGroup
 
+from . import __version__
+from . import limits as L
 from .errors import SpecError
 from .geometry import FLANK_NAMES
 
-app = typer.Typer(add_completion=False, no_args_is_help=True,
-                  help="Coupled wear-dynamics of planetary gear sets (Chen, Dong & Min 2023).")
-
-GEARSET_OPT = typer.Option("chen2023", "--gearset", "-g", help="Built-in gear set name or TOML path.")
-SET_OPT = typer.Option(None, "--set", "-s", help="Override one key, e.g. --set sun.teeth=26 (repeatable).")
+# library parameter names -> the command-line flag a user typed
+FLAGS = {"out_root": "--out", "resume": "--resume", "overwrite": "--overwrite", "scheduler": "--scheduler",
+         "workers": "--workers", "directory": "DIR", "spec": "SPEC.toml"}
 
 
-@app.callback()
-def _root() -> None:
-    """Coupled wear-dynamics of planetary gear sets (Chen, Dong & Min, Machines 2023)."""
+class _OneLineErrors(TyperGroup):
+    """Usage errors (bad option values, unknown options) as one line on stderr, exit 2."""
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        argv = list(sys.argv[1:] if args is None else args)
+        try:
+            rv = super().main(args=argv, prog_name=prog_name, complete_var=complete_var, standalone_mode=False,
+                              **extra)
+        except click_exceptions.BadParameter as e:
+            hint = "/".join(e.param.opts) if e.param is not None and getattr(e.param, "opts", None) else (
+                e.param_hint or "value")
+            typer.echo(f"error: {hint}: {e.message}", err=True)
+            rv = e.exit_code
+        except click_exceptions.ClickException as e:
+            typer.echo(f"error: {e.format_message()}", err=True)
+            rv = e.exit_code
+        except click_exceptions.Abort:
+            typer.echo("aborted", err=True)
+            rv = 1
+        if standalone_mode:
+            sys.exit(rv if isinstance(rv, int) else 0)
+        return rv
+
+
+app = typer.Typer(cls=_OneLineErrors, add_completion=False, no_args_is_help=True, rich_markup_mode=None,
+                  pretty_exceptions_enable=False,
+                  help="Coupled wear-dynamics of planetary gear sets (Chen, Dong & Min, Machines 2023).")
+
+
+class Arch(str, enum.Enum):
+    cpu = "cpu"
+    cuda = "cuda"
+    vulkan = "vulkan"
+
+
+class Precision(str, enum.Enum):
+    f64 = "f64"
+    f32 = "f32"
+
+
+class WearModel(str, enum.Enum):  # taichi_wear.wear.archard.WEAR_MODELS
+    improved = "improved"
+    classic = "classic"
+    integral = "integral"
+
+
+def ranged(rng: L.Range):
+    """An option callback that refuses values outside ``rng`` (value and reason named)."""
+
+    def check(value):
+        for v in value if isinstance(value, (list, tuple)) else [value]:
+            if v is not None and not rng.ok(v):
+                raise typer.BadParameter(f"{v!r} {rng.message()}")
+        return value
+
+    return check
+
+
+def _range_help(text: str, rng: L.Range) -> str:
+    return f"{text} Range {rng.describe()}."
 
 
 def fail(message: str) -> None:
     typer.echo(f"error: {message}", err=True)
     raise typer.Exit(2)
+
+
+def cli_errors(fn):
+    """The one error wrapper: library errors, bad paths and unreadable files become one line
+    on stderr and exit code 2 (a library key that is a command-line flag is shown as the flag)."""
+
+    @functools.wraps(fn)
+    def wrapper(*args, **kwargs):
+        try:
+            return fn(*args, **kwargs)
+        except SpecError as exc:
+            key = FLAGS.get(exc.key, exc.key)
+            fail(f"{key} = {exc.value!r}: {exc.reason}")
+        except OSError as exc:
+            where = f"{exc.filename}: " if exc.filename else ""
+            fail(f"{where}{exc.strerror or exc}")
+        except Exception as exc:  # unreadable data files (pyarrow), reported as such
+            if type(exc).__module__.startswith("pyarrow"):
+                fail(f"unreadable result file: {exc}")
+            raise
+
+    return wrapper
+
+
+def _version(value: bool):
+    if value:
+        typer.echo(f"taichi-wear {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: bool = typer.Option(False, "--version", callback=_version, is_eager=True, help="Print the version and exit."),
+    verbose: bool = typer.Option(False, "--verbose", help="Show Taichi's own start-up and log lines on stderr."),
+) -> None:
+    """Coupled wear-dynamics of planetary gear sets (Chen, Dong & Min, Machines 2023)."""
+    if verbose:
+        from . import backend
+
+        backend.set_verbose(True)
+
+
+GEARSET_OPT = typer.Option("chen2023", "--gearset", "-g", help="Built-in gear set name or TOML path.")
+SET_OPT = typer.Option(None, "--set", "-s", help="Override one key, e.g. --set sun.teeth=26 (repeatable).")
+JSON_OPT = typer.Option(False, "--json", help="Print one JSON object on stdout.")
 
 
 def _load(gearset: str, overrides: Optional[List[str]]):
@@ -42,33 +149,52 @@ def _load(gearset: str, overrides: Optional[List[str]]):
 
 
 def _metadata(gs) -> dict:
-    from . import __version__
-
     return {"taichi_wear_version": __version__, "gearset": gs.model_dump(mode="json")}
 
 
+def _check_out_dir(out: Optional[Path], overwrite: bool, names) -> None:
+    if out is None:
+        return
+    for parent in [out, *out.parents]:
+        if parent.exists():
+            if not parent.is_dir():
+                raise SpecError("--out", str(out), f"{parent} exists and is not a directory")
+            break
+    clash = [n for n in names if (out / n).exists()]
+    if clash and not overwrite:
+        raise SpecError("--out", str(out), f"already holds {clash[0]}; pass --overwrite to replace")
+
+
+def _check_suffix(key: str, path: Optional[Path], suffix: str) -> None:
+    if path is not None and path.suffix != suffix:
+        raise SpecError(key, str(path), f"must end in {suffix}")
+
+
 @app.command()
+@cli_errors
 def stiffness(
     gearset: str = GEARSET_OPT,
     set_: Optional[List[str]] = SET_OPT,
-    positions: int = typer.Option(200, min=8, help="Mesh positions per base pitch."),
-    quadrature: int = typer.Option(32, min=2, help="Gauss points per potential-energy integral."),
-    as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+    positions: int = typer.Option(200, callback=ranged(L.MESH_POSITIONS),
+                                  help=_range_help("Mesh positions per base pitch.", L.MESH_POSITIONS)),
+    quadrature: int = typer.Option(32, callback=ranged(L.QUADRATURE_POINTS),
+                                   help=_range_help("Gauss points per potential-energy integral.", L.QUADRATURE_POINTS)),
+    as_json: bool = JSON_OPT,
     out: Optional[Path] = typer.Option(None, help="Write the curves to this Parquet file."),
     plot: Optional[Path] = typer.Option(None, help="Draw the curves to this PNG file."),
 ):
-    """Contact ratios and unworn mesh stiffness of the sun-planet and ring-planet meshes.
+    """Contact ratios and unworn mesh stiffness.
+
+    Both meshes over one base pitch, with the ISO 6336-1 Method B cross-check.
 
     Example: taichi-wear stiffness --gearset chen2023 --set face_width_m=0.025 --json
     """
-    try:
-        gs = _load(gearset, set_)
-        if out is not None and out.suffix != ".parquet":
-            raise SpecError("--out", str(out), "must end in .parquet")
-        if plot is not None and plot.suffix != ".png":
-            raise SpecError("--plot", str(plot), "must end in .png")
-    except SpecError as exc:
-        fail(str(exc))
+    gs = _load(gearset, set_)
+    _check_suffix("--out", out, ".parquet")
+    _check_suffix("--plot", plot, ".png")
+    for p, key in ((out, "--out"), (plot, "--plot")):
+        if p is not None:
+            _check_out_dir(p.parent, True, [])
     from .io import write_parquet
     from .stiffness.report import plot_curves, stiffness_report
 
@@ -96,20 +222,22 @@ def stiffness(
 
 
 @app.command()
+@cli_errors
 def modes(
     gearset: str = GEARSET_OPT,
     set_: Optional[List[str]] = SET_OPT,
-    as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+    as_json: bool = JSON_OPT,
 ):
-    """Natural frequencies of the linear time-invariant model (mean mesh stiffness), each
-    classified rotational, translational or planet mode (Lin & Parker 1999).
+    """Natural frequencies and mode types.
+
+    Lin & Parker (1999) classification of the time-invariant model.
+
+    Frequencies at the mean mesh stiffness, each mode classified rotational,
+    translational or planet.
 
     Example: taichi-wear modes --gearset linparker1999 --set n_planets=4
     """
-    try:
-        gs = _load(gearset, set_)
-    except SpecError as exc:
-        fail(str(exc))
+    gs = _load(gearset, set_)
     from .dynamics.model import build_model
     from .dynamics.modes import mode_table
     from .dynamics.simulate import mesh_tables
@@ -125,65 +253,55 @@ def modes(
         typer.echo(f"{row['frequency_Hz']:12.2f} Hz  x{row['multiplicity']}  {row['type']}")
 
 
-def _check_choice(key: str, value, choices) -> None:
-    if value not in choices:
-        raise SpecError(key, value, f"must be one of {', '.join(choices)}")
-
-
-ARCHS = ("cpu", "cuda", "vulkan")
-PRECISIONS = ("f64", "f32")
-
-
-def _check_out_dir(out: Optional[Path], overwrite: bool, names) -> None:
-    if out is None:
-        return
-    if out.exists() and not out.is_dir():
-        raise SpecError("--out", str(out), "exists and is not a directory")
-    clash = [n for n in names if (out / n).exists()]
-    if clash and not overwrite:
-        raise SpecError("--out", str(out), f"already holds {clash[0]}; pass --overwrite to replace")
+from .dynamics.simulate import DEFAULT_RECORD_PERIODS, DEFAULT_SETTLE_PERIODS, DEFAULT_STEPS_PER_PERIOD  # noqa: E402
 
 
 @app.command()
+@cli_errors
 def dynamics(
     gearset: str = GEARSET_OPT,
     set_: Optional[List[str]] = SET_OPT,
-    periods: int = typer.Option(20, min=1, help="Mesh periods recorded after settling."),
-    settle: int = typer.Option(30, min=0, help="Mesh periods integrated before recording."),
-    steps: int = typer.Option(256, min=16, help="RK4 steps per mesh period."),
+    periods: int = typer.Option(DEFAULT_RECORD_PERIODS, callback=ranged(L.PERIODS),
+                                help=_range_help("Mesh periods recorded after settling.", L.PERIODS)),
+    settle: int = typer.Option(DEFAULT_SETTLE_PERIODS, callback=ranged(L.SETTLE_PERIODS),
+                               help=_range_help("Mesh periods integrated before recording.", L.SETTLE_PERIODS)),
+    steps: int = typer.Option(DEFAULT_STEPS_PER_PERIOD, callback=ranged(L.STEPS_PER_PERIOD),
+                              help=_range_help("RK4 steps per mesh period.", L.STEPS_PER_PERIOD)),
     no_friction: bool = typer.Option(False, "--no-friction", help="Switch sliding friction off."),
-    precision: str = typer.Option("f64", help="f64 or f32."),
-    arch: str = typer.Option("cpu", help="cpu, cuda or vulkan."),
-    as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+    precision: Precision = typer.Option(Precision.f64, help="Floating-point type of the kernel."),
+    arch: Arch = typer.Option(Arch.cpu, help="Taichi backend."),
+    as_json: bool = JSON_OPT,
     out: Optional[Path] = typer.Option(None, help="Directory for series.parquet, summary.json and plots."),
     overwrite: bool = typer.Option(False, help="Replace files of an earlier run in --out."),
 ):
-    """One dynamic run of a gear set from static equilibrium; statistics over whole mesh
-    periods after settling (keys: README, 'dynamics --json').
+    """One dynamic run from static equilibrium.
+
+    Statistics over whole mesh periods after settling.
+
+    Keys of --json: docs/outputs.md.
 
     Example: taichi-wear dynamics --periods 20 --json --out results/dyn
     """
     names = ["series.parquet", "summary.json", "dte.png", "sun_velocity.png", "load_sharing.png", "dte_spectrum.png"]
-    try:
-        gs = _load(gearset, list(set_ or []) + (["mesh.friction_coefficient=0"] if no_friction else []))
-        _check_choice("--precision", precision, PRECISIONS)
-        _check_choice("--arch", arch, ARCHS)
-        _check_out_dir(out, overwrite, names)
-    except SpecError as exc:
-        fail(str(exc))
+    gs = _load(gearset, list(set_ or []) + (["mesh.friction_coefficient=0"] if no_friction else []))
+    _check_out_dir(out, overwrite, names)
     from .dynamics.report import plot_series, series_frame, summary
-    from .dynamics.simulate import DynamicsProblem
+    from .dynamics.simulate import DynamicsProblem, min_stable_steps
     from .io import write_json, write_parquet
 
+    need = min_stable_steps(gs)
+    if steps < need:
+        raise SpecError("--steps", steps, f"RK4 would be unstable: the highest natural frequency needs at least "
+                        f"{need} steps per mesh period")
     if gs.bearings.sun_torsional_N_per_m == 0 and gs.bearings.carrier_torsional_N_per_m == 0:
         typer.echo("warning: neither sun nor carrier has a torsional support: the input torque accelerates "
                    "the gearbox as a whole (set bearings.carrier_torsional_N_per_m for a load shaft)", err=True)
-    prob = DynamicsProblem(gs, precision=precision, arch=arch)
+    prob = DynamicsProblem(gs, precision=precision.value, arch=arch.value)
     res = prob.run(settle + periods, periods, steps_per_period=steps, series=out is not None)
     summ = summary(res, gs.n_planets)
     summ.update({"gearset": gs.name, "friction": not no_friction and gs.mesh.friction_coefficient > 0,
                  "steps_per_period": steps, "settle_periods": settle, "record_periods": periods,
-                 "precision": precision, "arch": arch})
+                 "precision": precision.value, "arch": arch.value})
     if out is not None:
         out.mkdir(parents=True, exist_ok=True)
         df = series_frame(res)
@@ -206,30 +324,27 @@ def dynamics(
 
 
 @app.command()
+@cli_errors
 def bench(
-    samples: Optional[List[int]] = typer.Option(None, "--samples", help="Batch sizes (default 1 64 1024 8192)."),
-    arch: str = typer.Option("cpu", help="cpu, cuda or vulkan."),
-    precision: str = typer.Option("f64", help="f64 or f32."),
+    samples: Optional[List[int]] = typer.Option(None, "--samples", callback=ranged(L.SAMPLES),
+                                                help="Batch sizes (default 1 64 1024 8192)."),
+    arch: Arch = typer.Option(Arch.cpu, help="Taichi backend."),
+    precision: Precision = typer.Option(Precision.f64, help="Floating-point type of the kernel."),
     compile_times: bool = typer.Option(True, "--compile-times/--no-compile-times",
                                        help="Measure cold and warm kernel compile time."),
-    as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+    as_json: bool = JSON_OPT,
 ):
-    """Throughput of the dynamics kernel (sample-steps/s, GFLOP/s) beside the NumPy batch
-    version of the same right-hand side, on the paper's gear set.
+    """Throughput of the dynamics kernel.
+
+    Beside the NumPy batch version of the same right-hand side.
+
+    Sample-steps per second and GFLOP/s on the paper's gear set, and kernel compile time.
 
     Example: taichi-wear bench --samples 1024 --samples 8192 --json
     """
-    try:
-        _check_choice("--arch", arch, ARCHS)
-        _check_choice("--precision", precision, PRECISIONS)
-        for b in samples or []:
-            if b < 1:
-                raise SpecError("--samples", b, "must be positive")
-    except SpecError as exc:
-        fail(str(exc))
-    from .dynamics.bench import run_bench
+    from .dynamics.bench import DEFAULT_BATCHES, run_bench
 
-    res = run_bench(tuple(samples) if samples else (1, 64, 1024, 8192), arch, precision, compile_times)
+    res = run_bench(tuple(samples) if samples else DEFAULT_BATCHES, arch.value, precision.value, compile_times)
     if as_json:
         sys.stdout.write(json.dumps(res) + "\n")
         return
@@ -243,52 +358,69 @@ def bench(
         typer.echo(f"  compile: {res['compile']}")
 
 
+from .coupled.loop import WearSettings as _W  # noqa: E402  (the defaults of a coupled run)
+
+_WD = _W()
+
+
 @app.command()
+@cli_errors
 def simulate(
     gearset: str = GEARSET_OPT,
     set_: Optional[List[str]] = SET_OPT,
-    cycles: float = typer.Option(8e4, help="Cycle limit (sun revolutions)."),
-    wear_limit: Optional[float] = typer.Option(None, help="Stop when any flank point wears this deep [m]."),
-    wear_model: str = typer.Option("improved", help="improved (paper), classic (peak pressure) or integral."),
+    cycles: float = typer.Option(_WD.cycle_limit, callback=ranged(L.CYCLE_LIMIT),
+                                 help=_range_help("Cycle limit (sun revolutions).", L.CYCLE_LIMIT)),
+    wear_limit: Optional[float] = typer.Option(None, callback=ranged(L.WEAR_LIMIT_M), help=_range_help(
+        "Stop when any flank point wears this deep [m].", L.WEAR_LIMIT_M)),
+    wear_model: WearModel = typer.Option(WearModel(_WD.wear_model),
+                                         help="improved (paper), classic (peak pressure) or integral."),
     sun_only: bool = typer.Option(False, "--sun-only", help="Wear the sun alone (paper Figs. 11-12)."),
     no_friction: bool = typer.Option(False, "--no-friction", help="Switch sliding friction off."),
-    max_increment: float = typer.Option(1e-6, help="Largest wear increment per stage [m]."),
-    steps: int = typer.Option(256, min=16, help="RK4 steps per mesh period."),
-    as_json: bool = typer.Option(False, "--json", help="Print one JSON object on stdout."),
+    max_increment: float = typer.Option(_WD.max_increment_m, callback=ranged(L.MAX_INCREMENT_M), help=_range_help(
+        "Largest wear increment of any flank point per stage [m].", L.MAX_INCREMENT_M)),
+    steps: int = typer.Option(_WD.steps_per_period, callback=ranged(L.STEPS_PER_PERIOD),
+                              help=_range_help("RK4 steps per mesh period.", L.STEPS_PER_PERIOD)),
+    n_profile: int = typer.Option(_WD.n_profile, callback=ranged(L.N_PROFILE),
+                                  help=_range_help("Grid points per flank.", L.N_PROFILE)),
+    first_settle: int = typer.Option(_WD.first_settle_periods, callback=ranged(L.SETTLE_PERIODS), help=_range_help(
+        "Mesh periods settled from static equilibrium before the first stage.", L.SETTLE_PERIODS)),
+    settle: int = typer.Option(_WD.settle_periods, callback=ranged(L.SETTLE_PERIODS), help=_range_help(
+        "Mesh periods settled after each profile update.", L.SETTLE_PERIODS)),
+    record: int = typer.Option(_WD.record_periods, callback=ranged(L.RECORD_PERIODS), help=_range_help(
+        "Mesh periods recorded per stage.", L.RECORD_PERIODS)),
+    as_json: bool = JSON_OPT,
     out: Optional[Path] = typer.Option(None, help="Directory for stages.parquet, profiles.parquet and figures."),
     overwrite: bool = typer.Option(False, help="Replace files of an earlier run in --out."),
 ):
-    """One coupled wear-dynamics run (paper Fig. 6): wear of the sun, both planet flanks and
-    the ring fed back into stiffness and contact, stage by stage.
+    """One coupled wear-dynamics run.
+
+    The loop of the paper's Fig. 6, stage by stage, with a progress bar.
+
+    Wear of the sun, both planet flanks and the ring is fed back into stiffness and
+    contact; every resolution setting of a campaign spec is an option here.
 
     Example: taichi-wear simulate --cycles 8e4 --out results/sim
     """
-    from .coupled.loop import WEAR_MODELS, WearSettings
-
     names = ["stages.parquet", "profiles.parquet", "summary.json", "fig15_wear_profiles.png",
              "fig17_tvms.png", "fig18_23_dynamics_vs_wear.png"]
-    try:
-        gs = _load(gearset, list(set_ or []) + (["mesh.friction_coefficient=0"] if no_friction else []))
-        if gs.kind != "involute":
-            raise SpecError("kind", gs.kind, "wear needs an involute gear set")
-        _check_choice("--wear-model", wear_model, WEAR_MODELS)
-        if not cycles > 0:
-            raise SpecError("--cycles", cycles, "must be positive")
-        if wear_limit is not None and not wear_limit > 0:
-            raise SpecError("--wear-limit", wear_limit, "must be positive")
-        if not max_increment > 0:
-            raise SpecError("--max-increment", max_increment, "must be positive")
-        _check_out_dir(out, overwrite, names)
-    except SpecError as exc:
-        fail(str(exc))
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+    gs = _load(gearset, list(set_ or []) + (["mesh.friction_coefficient=0"] if no_friction else []))
+    if gs.kind != "involute":
+        raise SpecError("kind", gs.kind, "wear needs an involute gear set")
+    _check_out_dir(out, overwrite, names)
     from rich.console import Console
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from .io import write_json, write_parquet
     from .coupled.loop import profiles_frame, run_coupled, stages_frame
+    from .dynamics.simulate import min_stable_steps
+    from .io import write_json, write_parquet
 
-    settings = WearSettings(wear_model=wear_model, sun_only=sun_only, cycle_limit=cycles,
-                            wear_limit_m=wear_limit, max_increment_m=max_increment, steps_per_period=steps)
+    need = min_stable_steps(gs)
+    if steps < need:
+        raise SpecError("--steps", steps, f"RK4 would be unstable: the highest natural frequency needs at least "
+                        f"{need} steps per mesh period")
+    settings = _W(wear_model=wear_model.value, sun_only=sun_only, cycle_limit=cycles, wear_limit_m=wear_limit,
+                  max_increment_m=max_increment, steps_per_period=steps, n_profile=n_profile,
+                  first_settle_periods=first_settle, settle_periods=settle, record_periods=record)
     timings: dict = {}
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[cyc]}"),
                   TimeElapsedColumn(), console=Console(stderr=True), transient=True) as bar:
@@ -301,13 +433,14 @@ def simulate(
     stages = stages_frame(hist)
     profiles = profiles_frame(hist)
     last = stages.iloc[-1]
-    summ = {"gearset": gs.name, "wear_model": wear_model, "sun_only": sun_only,
+    summ = {"gearset": gs.name, "wear_model": wear_model.value, "sun_only": sun_only,
             "friction": gs.mesh.friction_coefficient > 0, "stages": int(len(stages)),
             "cycles": float(last["cycles"]),
             "life_cycles": None if np.isnan(hist.life_cycles[0]) else float(hist.life_cycles[0]),
             "wear_max_m": {f: float(last[f"wear_max_{f}_m"]) for f in FLANK_NAMES},
             "dte_sp_std_m": {"start": float(stages["dte_sp_m_std"].iloc[0]), "end": float(last["dte_sp_m_std"])},
             "dte_rp_std_m": {"start": float(stages["dte_rp_m_std"].iloc[0]), "end": float(last["dte_rp_m_std"])},
+            "settings": {k: v for k, v in settings.__dict__.items() if not isinstance(v, tuple)},
             "timings_s": timings}
     if out is not None:
         from .coupled.report import save_run_figures
@@ -320,7 +453,7 @@ def simulate(
     if as_json:
         sys.stdout.write(json.dumps(summ) + "\n")
         return
-    typer.echo(f"{gs.name}: {summ['stages']} stages to {summ['cycles']:.4g} cycles ({wear_model} model"
+    typer.echo(f"{gs.name}: {summ['stages']} stages to {summ['cycles']:.4g} cycles ({wear_model.value} model"
                f"{', sun only' if sun_only else ''}, friction {'on' if summ['friction'] else 'off'})")
     for f, w in summ["wear_max_m"].items():
         typer.echo(f"  max wear {f:18s} {w * 1e6:8.3f} um")
@@ -329,12 +462,18 @@ def simulate(
 
 
 @app.command()
+@cli_errors
 def reproduce(out: Path = typer.Option(Path("results/chen2023"), help="Directory of the report.")):
-    """Run the paper's study (all flanks / sun only, friction on / off, 8e4 cycles) and write
-    the reproduction report README.md with its figures.
+    """Reproduce the paper's study and report.
+
+    Writes the reproduction report README.md with its figures.
+
+    All flanks / sun only, friction on / off, to 8e4 cycles; each verdict is computed from
+    a stated criterion (docs/model.md section 9).
 
     Example: taichi-wear reproduce --out results/chen2023
     """
+    _check_out_dir(out, True, [])
     from .coupled.reproduce import run_study, write_report
 
     write_report(run_study(), out)
@@ -342,64 +481,58 @@ def reproduce(out: Path = typer.Option(Path("results/chen2023"), help="Directory
 
 
 @app.command()
+@cli_errors
 def campaign(
     spec_path: Path = typer.Argument(..., metavar="SPEC.toml", help="Campaign spec (TOML)."),
-    samples: Optional[int] = typer.Option(None, help="Override the spec's sample count."),
+    samples: Optional[int] = typer.Option(None, callback=ranged(L.SAMPLES),
+                                          help=_range_help("Override the spec's sample count.", L.SAMPLES)),
     out: Path = typer.Option(Path("results"), help="Output root; the result set goes to OUT/<name>/."),
-    arch: str = typer.Option("cpu", help="cpu, cuda or vulkan."),
-    batch_size: Optional[int] = typer.Option(None, help="Samples per shard (one batched Taichi run each)."),
-    resume: bool = typer.Option(False, help="Finish an interrupted campaign, skipping completed shards."),
+    arch: Arch = typer.Option(Arch.cpu, help="Taichi backend."),
+    batch_size: Optional[int] = typer.Option(None, callback=ranged(L.BATCH_SIZE), help=_range_help(
+        "Samples per shard (one batched Taichi run each).", L.BATCH_SIZE)),
+    resume: bool = typer.Option(False, help="Finish an interrupted campaign, recomputing missing or damaged shards."),
     overwrite: bool = typer.Option(False, help="Replace an existing result set of this name."),
     scheduler: Optional[str] = typer.Option(None, help="Run shards on a Dask scheduler, tcp://HOST:PORT."),
-    workers: Optional[int] = typer.Option(None, help="Run shards on a local Dask cluster of K worker processes."),
+    workers: Optional[int] = typer.Option(None, callback=ranged(L.WORKERS),
+                                          help="Run shards on a local Dask cluster of K worker processes."),
     as_json: bool = typer.Option(False, "--json", help="Print the manifest as one JSON object on stdout."),
 ):
-    """Run a Monte-Carlo wear campaign: sampled inputs, sharded batched coupled runs, a
-    Parquet result set under OUT/<name>/ (samples.parquet, stages/, manifest.json).
+    """Run a Monte-Carlo wear campaign.
+
+    The result set is written as Parquet under OUT/<name>/.
+
+    Sampled inputs, sharded batched coupled runs; samples.parquet, stages/, manifest.json
+    (docs/outputs.md).  One writer at a time per result set.
 
     Example: taichi-wear campaign campaigns/table3.toml && taichi-wear analyze results/table3
     """
-    from .campaign.spec import load_spec
-
-    try:
-        _check_choice("--arch", arch, ARCHS)
-        if samples is not None and samples < 1:
-            raise SpecError("--samples", samples, "must be positive")
-        if batch_size is not None and batch_size < 1:
-            raise SpecError("--batch-size", batch_size, "must be positive")
-        if workers is not None and workers < 1:
-            raise SpecError("--workers", workers, "must be positive")
-        if scheduler is not None and workers is not None:
-            raise SpecError("--workers", workers, "cannot be combined with --scheduler")
-        executor = None
-        if scheduler is not None or workers is not None:
-            from .campaign.distributed import dask_executor
-
-            executor = dask_executor(scheduler, workers)
-        spec, text = load_spec(spec_path, samples, batch_size)
-        from .campaign.run import prepare
-
-        prepare(spec, text, out, resume, overwrite)  # refuse before any work starts
-    except SpecError as exc:
-        fail(str(exc))
     import time as _time
 
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
+    from .campaign.run import open_campaign
+    from .campaign.spec import load_spec
 
-    from .campaign.run import run_campaign
+    if scheduler is not None and workers is not None:
+        raise SpecError("--workers", workers, "cannot be combined with --scheduler")
+    executor = None
+    if scheduler is not None or workers is not None:
+        from .campaign.distributed import dask_executor
 
-    t0 = _time.perf_counter()
-    with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[info]}"),
-                  TimeRemainingColumn(), console=Console(stderr=True), transient=False) as bar:
-        task = bar.add_task(spec.name, total=spec.samples, info="")
+        executor = dask_executor(scheduler, workers)
+    spec, text = load_spec(spec_path, samples, batch_size)
+    with open_campaign(spec, text, out, resume=resume, overwrite=overwrite) as run:  # refuses before any work
+        from rich.console import Console
+        from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
 
-        def progress(done, _):
-            rate = done / max(_time.perf_counter() - t0, 1e-9)
-            bar.update(task, completed=done, info=f"{done:.0f}/{spec.samples} samples, {rate:.2f} samples/s")
+        t0 = _time.perf_counter()
+        with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[info]}"),
+                      TimeRemainingColumn(), console=Console(stderr=True), transient=False) as bar:
+            task = bar.add_task(spec.name, total=spec.samples, info="")
 
-        manifest = run_campaign(spec, text, out, arch, resume=True, overwrite=False, progress=progress,
-                                executor=executor)
+            def progress(done, _):
+                rate = done / max(_time.perf_counter() - t0, 1e-9)
+                bar.update(task, completed=done, info=f"{done:.0f}/{spec.samples} samples, {rate:.2f} samples/s")
+
+            manifest = run.execute(arch.value, progress=progress, executor=executor)
     if as_json:
         sys.stdout.write(json.dumps(manifest) + "\n")
         return
@@ -408,23 +541,23 @@ def campaign(
 
 
 @app.command()
+@cli_errors
 def analyze(
     directory: Path = typer.Argument(..., metavar="DIR", help="A campaign result set, OUT/<name>/."),
     as_json: bool = typer.Option(False, "--json", help="Print the summary as one JSON object on stdout."),
-    plots: bool = typer.Option(True, "--plots/--no-plots", help="Draw reliability, Weibull and wear-band plots."),
+    plots: bool = typer.Option(True, "--plots/--no-plots", help="Draw reliability, probability and wear plots."),
 ):
-    """Life prediction of a campaign: censored Weibull fit, B10 and B50 with confidence
-    intervals, reliability and Weibull plots, wear bands, sensitivity; writes analysis.md
-    and analysis.json beside the data.
+    """Life analysis of a campaign result set.
+
+    Writes analysis.md and analysis.json beside the data.
+
+    Kaplan-Meier reliability and B-lives, parametric candidates, sensitivity (docs/outputs.md).
 
     Example: taichi-wear analyze results/table3
     """
     from .campaign.analyze import analyze as run_analysis
 
-    try:
-        summary = run_analysis(directory, plots)
-    except SpecError as exc:
-        fail(str(exc))
+    summary = run_analysis(directory, plots)
     if as_json:
         sys.stdout.write(json.dumps(summary) + "\n")
         return

@@ -1,7 +1,7 @@
 """Gear sets as validated specs.
 
 A gear set is either ``kind = "involute"`` (teeth, module and pressure angle; the mesh
-stiffness is computed from the tooth geometry, model.md section 2) or ``kind = "lumped"``
+stiffness is computed from the tooth geometry, docs/model.md section 2) or ``kind = "lumped"``
 (base radii and constant mesh stiffnesses given directly, to reproduce published lumped
 models such as Lin & Parker 1999).  Built-in sets live in ``taichi_wear/gearsets/*.toml``
 and are named after their source; :func:`load_gearset` takes such a name or a path and
@@ -18,13 +18,11 @@ from typing import Annotated, Literal, Union
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
+from . import limits as L
 from .errors import SpecError
 
 GEARSET_DIR = Path(__file__).parent / "gearsets"
 
-Positive = Annotated[float, Field(gt=0)]
-NonNegative = Annotated[float, Field(ge=0)]
-PositiveInt = Annotated[int, Field(gt=0)]
 
 
 class _Strict(BaseModel):
@@ -32,7 +30,7 @@ class _Strict(BaseModel):
 
 
 class Material(_Strict):
-    youngs_modulus_Pa: Positive
+    youngs_modulus_Pa: L.YOUNGS_MODULUS_PA.float_type
     poisson_ratio: Annotated[float, Field(gt=0, lt=0.5)]
 
     @property
@@ -44,23 +42,23 @@ class Material(_Strict):
 class Body(_Strict):
     """Rigid-body data of a gear or carrier."""
 
-    mass_kg: Positive
-    inertia_kg_m2: Positive
+    mass_kg: L.MASS_KG.float_type
+    inertia_kg_m2: L.INERTIA_KG_M2.float_type
 
 
 class ExternalGear(Body):
-    teeth: PositiveInt
+    teeth: L.TEETH.int_type
     # Inner (bore) radius: the fillet-foundation term needs it (Sainsot et al. 2004).
-    bore_radius_m: Positive
+    bore_radius_m: L.RADIUS_M.float_type
 
 
 class RingGear(Body):
-    teeth: PositiveInt
+    teeth: L.TEETH.int_type
 
 
 class Operating(_Strict):
-    input_torque_Nm: Positive
-    input_speed_rpm: Positive
+    input_torque_Nm: L.INPUT_TORQUE_NM.float_type
+    input_speed_rpm: L.INPUT_SPEED_RPM.float_type
 
 
 class Bearings(_Strict):
@@ -68,39 +66,39 @@ class Bearings(_Strict):
 
     Translational stiffnesses after Lin & Parker, J. Vib. Acoust. 121 (1999) 316, Table 1
     (1e8 N/m for every bearing) and their ring torsional support 1e9 N/m (ring held).  The
-    torsional stiffness of the carrier is the load shaft of model.md section 9: soft, its
-    mode (~60 Hz here) well below the mesh frequency, so it holds the operating point
+    torsional stiffness of the carrier is the load shaft of docs/model.md section 7: soft, its
+    mode (72 Hz here, ``taichi-wear modes``) well below the mesh frequency, so it holds the operating point
     without shaping the mesh-frequency response.  Rotational stiffnesses are in N/m on
     u = r theta (torque / r^2 in N m/rad).
     """
 
-    sun_N_per_m: NonNegative = 1e8
-    planet_N_per_m: NonNegative = 1e8
-    carrier_N_per_m: NonNegative = 1e8
-    ring_N_per_m: NonNegative = 1e8
-    sun_torsional_N_per_m: NonNegative = 0.0
-    carrier_torsional_N_per_m: NonNegative = 1e6
-    ring_torsional_N_per_m: NonNegative = 1e9
+    sun_N_per_m: L.BEARING_STIFFNESS_N_PER_M.float_type = 1e8
+    planet_N_per_m: L.BEARING_STIFFNESS_N_PER_M.float_type = 1e8
+    carrier_N_per_m: L.BEARING_STIFFNESS_N_PER_M.float_type = 1e8
+    ring_N_per_m: L.BEARING_STIFFNESS_N_PER_M.float_type = 1e8
+    sun_torsional_N_per_m: L.BEARING_STIFFNESS_N_PER_M.float_type = 0.0
+    carrier_torsional_N_per_m: L.BEARING_STIFFNESS_N_PER_M.float_type = 1e6
+    ring_torsional_N_per_m: L.BEARING_STIFFNESS_N_PER_M.float_type = 1e9
     # Bearing damping as a ratio of critical, c = 2 zeta sqrt(k m); 0.02 is a typical
     # rolling-bearing value (the paper gives none).  The load shaft is damped more (0.5) so
     # the start-up transient of its slow mode dies within the settling time.
-    damping_ratio: NonNegative = 0.02
-    carrier_torsional_damping_ratio: NonNegative = 0.5
+    damping_ratio: L.BEARING_DAMPING_RATIO.float_type = 0.02
+    carrier_torsional_damping_ratio: L.BEARING_DAMPING_RATIO.float_type = 0.5
 
 
 class MeshContact(_Strict):
     """Mesh damping and sliding friction."""
 
     # Eq. 16 damping ratio; the paper gives none, 0.05 lies in the 0.03-0.1 range of
-    # published planetary models (model.md section 7).
-    damping_ratio: NonNegative = 0.05
+    # published planetary models (docs/model.md section 7).
+    damping_ratio: L.MESH_DAMPING_RATIO.float_type = 0.05
     # Paper Sec. 3.2: dry sliding, friction coefficient 0.16 (Fig. 8: 0.1-0.2).
-    friction_coefficient: Annotated[float, Field(ge=0, le=1)] = 0.16
-    # sgn(v_slide) regularised as tanh(v / v0); the statistics' sensitivity to v0 is
-    # reported (README) -- 5 mm/s is ~1 % of the tip sliding speed here.
-    friction_velocity_scale_m_per_s: Positive = 0.005
+    friction_coefficient: L.FRICTION_COEFFICIENT.float_type = 0.16
+    # sgn(v_slide) regularised as s(v / v0), s(x) = x / sqrt(1 + x^2); halving v0 moves the
+    # statistics < 5 % (tests/test_dynamics.py) -- 5 mm/s is ~1 % of the tip sliding speed here.
+    friction_velocity_scale_m_per_s: L.FRICTION_VELOCITY_SCALE_M_PER_S.float_type = 0.005
     # Archard wear coefficient k [m^2/N], paper Sec. 3.2 (Table 3 spread 1.19-2.74e-15).
-    wear_coefficient_m2_per_N: Positive = 1.8e-15
+    wear_coefficient_m2_per_N: L.WEAR_COEFFICIENT_M2_PER_N.float_type = 1.8e-15
 
 
 class _Common(_Strict):
@@ -117,11 +115,11 @@ class InvoluteGearSet(_Common):
     """2K-H set of standard (unshifted) involute spur gears; fixed ring."""
 
     kind: Literal["involute"] = "involute"
-    module_m: Positive
-    pressure_angle_deg: Annotated[float, Field(gt=0, lt=45)]
-    face_width_m: Positive
-    addendum_coefficient: Positive = 1.0
-    tip_clearance_coefficient: NonNegative = 0.25
+    module_m: L.MODULE_M.float_type
+    pressure_angle_deg: L.PRESSURE_ANGLE_DEG.float_type
+    face_width_m: L.FACE_WIDTH_M.float_type
+    addendum_coefficient: L.ADDENDUM_COEFFICIENT.float_type = 1.0
+    tip_clearance_coefficient: L.TIP_CLEARANCE_COEFFICIENT.float_type = 0.25
     material: Material
     sun: ExternalGear
     planet: ExternalGear
@@ -132,16 +130,16 @@ class LumpedGearSet(_Common):
     """Lumped parameters given directly (constant mesh stiffness)."""
 
     kind: Literal["lumped"]
-    pressure_angle_deg: Annotated[float, Field(gt=0, lt=45)]
-    base_radius_sun_m: Positive
-    base_radius_planet_m: Positive
-    base_radius_ring_m: Positive
-    carrier_radius_m: Positive
-    mesh_stiffness_sp_N_per_m: Positive
-    mesh_stiffness_rp_N_per_m: Positive
+    pressure_angle_deg: L.PRESSURE_ANGLE_DEG.float_type
+    base_radius_sun_m: L.RADIUS_M.float_type
+    base_radius_planet_m: L.RADIUS_M.float_type
+    base_radius_ring_m: L.RADIUS_M.float_type
+    carrier_radius_m: L.RADIUS_M.float_type
+    mesh_stiffness_sp_N_per_m: L.MESH_STIFFNESS_N_PER_M.float_type
+    mesh_stiffness_rp_N_per_m: L.MESH_STIFFNESS_N_PER_M.float_type
     # A lumped set has no teeth: this sets its "mesh period" 1/f, the unit in which dynamic
     # runs count periods and time steps.
-    mesh_frequency_Hz: Positive = 1000.0
+    mesh_frequency_Hz: L.MESH_FREQUENCY_HZ.float_type = 1000.0
     sun: Body
     planet: Body
     ring: Body
@@ -206,7 +204,7 @@ def _first_error(err: ValidationError, data: dict) -> SpecError:
         return SpecError(key, value, "unknown key")
     if e["type"] == "missing":
         return SpecError(key, None, "missing required key")
-    return SpecError(key, value, e["msg"])
+    return SpecError(key, value, e["msg"].removeprefix("Value error, "))
 
 
 def read_gearset_data(name_or_path: str | Path) -> dict:

@@ -3,7 +3,7 @@ single/double-tooth zones and the roll-distance discretisation of every flank.
 
 Conventions
 -----------
-* Standard, unshifted spur gears at the standard centre distance (model.md section 1);
+* Standard, unshifted spur gears at the standard centre distance (docs/model.md section 1);
   the operating pressure angle equals the generating one.
 * A point of a flank is named by its *roll distance* rho [m]: the distance along the line of
   action from the gear's base-circle tangency point to the point (rho = r_b tan(alpha),

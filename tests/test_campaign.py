@@ -166,7 +166,15 @@ def test_kill_9_then_resume_equals_uninterrupted(tmp_path, reference_run):
     os.killpg(proc.pid, signal.SIGKILL)  # in the middle of shard 1
     proc.wait()
     assert not (out / "small" / "manifest.json").exists()
-    assert not any(p.name.endswith(".tmp") and p.stat().st_size and False for p in out.rglob("*"))
+    # what the killed writer left under data names is complete: a partial file only ever
+    # exists as a hidden temporary (.<name>.<random>.tmp)
+    import pyarrow.parquet as pq
+
+    visible = [p for p in (out / "small").rglob("*.parquet") if not p.name.startswith(".")]
+    assert shard0 in visible
+    for p in visible:
+        pq.read_table(p)  # raises on a truncated or partial file
+    assert all(p.name.startswith(".") for p in (out / "small").rglob("*.tmp"))
     r = runner.invoke(app, ["campaign", str(spec), "--out", str(out), "--resume"])
     assert r.exit_code == 0, r.output
     m = json.loads((out / "small" / "manifest.json").read_text())
@@ -174,8 +182,8 @@ def test_kill_9_then_resume_equals_uninterrupted(tmp_path, reference_run):
     a = pd.read_parquet(rs / "samples.parquet")
     b = pd.read_parquet(out / "small" / "samples.parquet")
     pd.testing.assert_frame_equal(a, b, check_exact=True)
-    # no temporary file is left behind to be mistaken for data
-    assert not [p for p in (out / "small").rglob("*.parquet") if p.name.startswith(".")]
+    # no temporary file of the killed writer is left behind
+    assert not list((out / "small").rglob("*.tmp"))
 
 
 def test_resume_refuses_a_different_spec(tmp_path, reference_run):
@@ -279,3 +287,122 @@ def test_design_distributions(sampling):
     assert abs(np.log(d["wear_coefficient_m2_per_N"]).median() - np.log(1.8e-15)) < 4 * 0.2 * 1.25 / 32
     assert (d["friction_velocity_scale_m_per_s"] == 0.005).all()
     assert d["sun_only"].tolist()[:4] == [0, 1, 0, 1]
+
+
+def one_error_line(output: str) -> str:
+    lines = [ln for ln in output.strip().splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: "), output
+    assert "Traceback" not in output
+    return lines[0]
+
+
+def test_second_writer_refused_and_the_result_set_intact(tmp_path, reference_run):
+    """A result set has one writer at a time: a second campaign on the same directory (even
+    with --overwrite) is refused with one line while the first runs, which then completes
+    the same result set as an undisturbed run."""
+    rs, _ = reference_run
+    spec = write_spec(tmp_path, batch=2)
+    out = tmp_path / "out"
+    cmd = [sys.executable, "-m", "taichi_wear.cli", "campaign", str(spec), "--out", str(out), "--overwrite"]
+    proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
+    deadline = time.time() + 240
+    while not (out / "small" / "campaign.json").exists() and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.02)
+    assert (out / "small" / "campaign.json").exists()
+    r = runner.invoke(app, ["campaign", str(spec), "--out", str(out), "--overwrite", "--samples", "4"])
+    assert proc.poll() is None, "the first writer finished before the second tried: no overlap tested"
+    assert r.exit_code == 2 and "another taichi-wear campaign" in one_error_line(r.output)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    a = pd.read_parquet(rs / "samples.parquet")
+    b = pd.read_parquet(out / "small" / "samples.parquet")
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
+    stages = pd.read_parquet(out / "small" / "stages")
+    assert set(stages["sample_id"]) == set(range(6))
+
+
+def test_resume_recomputes_a_truncated_shard(tmp_path, reference_run):
+    """A shard damaged after it was written (a crash or a full disk) is detected by --resume,
+    computed again, and the result set equals an uninterrupted run; analyze refuses the
+    damaged set with one line instead of a traceback."""
+    import shutil
+
+    rs, _ = reference_run
+    out = tmp_path / "out"
+    shutil.copytree(rs, out / "small")
+    shard = out / "small" / "shards" / "samples-00001.parquet"
+    shard.write_bytes(shard.read_bytes()[: shard.stat().st_size // 2])
+    top = out / "small" / "samples.parquet"
+    top.write_bytes(top.read_bytes()[:100])
+    r = runner.invoke(app, ["analyze", str(out / "small")])
+    assert r.exit_code == 2 and "unreadable" in one_error_line(r.output)
+    spec = write_spec(tmp_path, batch=2)
+    r = runner.invoke(app, ["campaign", str(spec), "--out", str(out), "--resume"])
+    assert r.exit_code == 0, r.output
+    m = json.loads((out / "small" / "manifest.json").read_text())
+    redone = [s for s in m["shards"] if "recomputed_because" in s]
+    assert [s["shard"] for s in redone] == [1]
+    a = pd.read_parquet(rs / "samples.parquet")
+    b = pd.read_parquet(top)
+    pd.testing.assert_frame_equal(a, b, check_exact=True)
+
+
+def test_bad_paths_get_one_line(tmp_path):
+    spec = write_spec(tmp_path, batch=2)
+    blocker = tmp_path / "file"
+    blocker.write_text("x")
+    r = runner.invoke(app, ["campaign", str(spec), "--out", str(blocker / "sub")])
+    assert r.exit_code == 2 and "--out" in one_error_line(r.output)
+    r = runner.invoke(app, ["simulate", "--out", str(blocker / "sub")])
+    assert r.exit_code == 2 and "--out" in one_error_line(r.output)
+    r = runner.invoke(app, ["analyze", str(tmp_path / "nothing")])
+    assert r.exit_code == 2 and "DIR" in one_error_line(r.output)
+    assert blocker.read_text() == "x"
+
+
+@pytest.mark.parametrize("args,flag", [
+    (["simulate", "--max-increment", "1e300"], "--max-increment"),
+    (["simulate", "--cycles", "0"], "--cycles"),
+    (["simulate", "--n-profile", "3"], "--n-profile"),
+    (["dynamics", "--steps", "8"], "--steps"),
+    (["campaign", "x.toml", "--samples", "0"], "--samples"),
+    (["dynamics", "--arch", "gpu"], "--arch"),
+    (["stiffness", "--quadrature", "1"], "--quadrature"),
+])
+def test_out_of_range_options_refused(tmp_path, args, flag):
+    r = runner.invoke(app, args + (["--out", str(tmp_path / "o")] if args[0] in ("simulate", "dynamics") else []))
+    assert r.exit_code == 2
+    line = one_error_line(r.output)
+    value = args[-1]
+    shown = [value] + ([repr(float(value))] if value[0].isdigit() else [])
+    assert flag in line and any(v in line for v in shown), line
+    assert not (tmp_path / "o").exists()
+
+
+def test_version_and_quiet_taichi(tmp_path):
+    from taichi_wear import __version__
+
+    r = runner.invoke(app, ["--version"])
+    assert r.exit_code == 0 and r.output.strip() == f"taichi-wear {__version__}"
+    env = dict(os.environ)
+    env.pop("TAICHI_WEAR_VERBOSE", None)
+    cmd = [sys.executable, "-m", "taichi_wear.cli"]
+    quiet = subprocess.run(cmd + ["stiffness", "--json", "--positions", "16"], capture_output=True, text=True, env=env)
+    assert quiet.returncode == 0, quiet.stderr
+    assert "[Taichi]" not in quiet.stdout + quiet.stderr and "Graphical" not in quiet.stderr
+    json.loads(quiet.stdout)
+    loud = subprocess.run(cmd + ["--verbose", "stiffness", "--json", "--positions", "16"], capture_output=True,
+                          text=True, env=env)
+    assert loud.returncode == 0 and "[Taichi]" in loud.stderr and "[Taichi]" not in loud.stdout
+    json.loads(loud.stdout)
+
+
+def test_help_lists_each_command_on_one_line():
+    r = runner.invoke(app, ["--help"])
+    assert r.exit_code == 0
+    listing = r.output.split("Commands:")[1].strip().splitlines()
+    names = [c.name or c.callback.__name__ for c in app.registered_commands]
+    assert len(listing) == len(names)
+    for line in listing:
+        # a whole sentence, not cut short by the terminal listing
+        assert line.split()[0] in names and line.rstrip().endswith(".") and not line.rstrip().endswith(".."), line

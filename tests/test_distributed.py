@@ -34,13 +34,20 @@ def test_local_cluster_equals_single_process(tmp_path, single):
     pd.testing.assert_frame_equal(single, got, check_exact=True)
 
 
+def _running_shards(dask_worker):
+    """(pid, keys of the shard tasks this worker is executing right now)."""
+    return os.getpid(), [str(ts.key) for ts in dask_worker.state.executing if "taichi-wear-shard" in str(ts.key)]
+
+
 def test_worker_killed_mid_campaign(tmp_path, single):
+    """A worker killed while it runs a shard: the shard is run again elsewhere and the
+    result set equals a single-process run."""
     from distributed import Client, LocalCluster
 
     spec, text = load_spec(write_spec(tmp_path, batch=2))
+    shards = tmp_path / "out" / "small" / "shards"
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
             Client(cluster) as client:
-        pids = list(client.run(os.getpid).values())
         result = {}
 
         def go():
@@ -49,15 +56,23 @@ def test_worker_killed_mid_campaign(tmp_path, single):
 
         th = threading.Thread(target=go)
         th.start()
-        # kill a worker while the shards are running (before the last one is written)
+        victim = None
         deadline = time.time() + 120
-        shards = tmp_path / "out" / "small" / "shards"
-        while time.time() < deadline and not (shards.exists() and any(shards.glob("samples-*.parquet"))):
-            time.sleep(0.05)
-        os.kill(pids[0], signal.SIGKILL)
+        while victim is None and time.time() < deadline and th.is_alive():
+            for pid, keys in client.run(_running_shards).values():
+                if keys:
+                    victim = pid, keys[0]
+                    os.kill(pid, signal.SIGKILL)  # while it executes that shard
+                    break
+            else:
+                time.sleep(0.01)
+        assert victim is not None, "no worker was seen running a shard"
+        shard = int(victim[1].rsplit("-", 1)[1])
+        assert not (shards / f"samples-{shard:05d}.parquet").exists()  # it had not delivered it
         th.join(timeout=300)
         assert not th.is_alive()
     assert result["m"]["status"] == "complete"
+    assert (shards / f"samples-{shard:05d}.parquet").exists()  # run again on the surviving worker
     got = pd.read_parquet(tmp_path / "out" / "small" / "samples.parquet")
     pd.testing.assert_frame_equal(single, got, check_exact=True)
 

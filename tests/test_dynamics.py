@@ -11,7 +11,7 @@ from taichi_wear.dynamics.reference import NumpyDynamics
 from taichi_wear.dynamics.simulate import DynamicsProblem, SampleInputs, mesh_tables
 from taichi_wear.gearset import load_gearset
 
-# Lin & Parker (1999), Table 2 (model.md section 8), Hz
+# Lin & Parker (1999), Table 2 (docs/model.md section 9), Hz
 LP3 = {"rotational": [0, 1475.7, 1930.3, 2658.3, 7462.8, 11775.3],
        "translational": [743.2, 1102.4, 1896.0, 2276.4, 6986.3, 9647.9]}
 LP4 = {"rotational": [0, 1536.5, 1970.6, 2625.7, 7773.6, 13071.1],
@@ -32,7 +32,10 @@ def test_lin_parker_natural_frequencies(n, ref):
             if f == 0:
                 assert r["frequency_Hz"] < 1e-2  # rigid-body mode
             else:
-                assert r["frequency_Hz"] == pytest.approx(f, rel=0.01)
+                # the published values carry one decimal: ours round to them (within half a
+                # unit, 0.05 Hz), which is also within the 1e-4 relative that the docs claim
+                assert abs(r["frequency_Hz"] - f) <= 0.05 + 1e-9, (kind, f, r["frequency_Hz"])
+                assert r["frequency_Hz"] == pytest.approx(f, rel=1e-4)
     assert sum(r["multiplicity"] for r in table) == 3 * (n + 3)
 
 
@@ -212,7 +215,7 @@ def test_paper_set_converges_in_time_step():
     e256 = np.abs(out[256] / out[2048] - 1)
     e1024 = np.abs(out[1024] / out[2048] - 1)
     # Pair stiffness jumps at contact entry and exit, so fixed-step RK4 converges only to
-    # first order there (model.md section 9): statistics at the default T/256 are within
+    # first order there (docs/model.md section 7): statistics at the default T/256 are within
     # 2 % of T/2048 (measured 1.3 %), at T/1024 within 0.5 % (measured 0.25 %).
     assert e256.max() < 0.02 and e1024.max() < 0.005 and e1024.max() < e256.max(), (e256, e1024)
 
@@ -223,7 +226,7 @@ def test_friction_regularisation_and_load_shaft_do_not_shape_the_statistics():
     for override in ("mesh.friction_velocity_scale_m_per_s=0.0025", "bearings.carrier_torsional_N_per_m=3e6"):
         r = DynamicsProblem(load_gearset("chen2023", [override])).run(30, 10)
         for k, s in keys:
-            # a few per cent (model.md section 9): bounded at 5 %
+            # a few per cent (docs/model.md section 7): bounded at 5 %
             assert r.column(k, s) == pytest.approx(base.column(k, s), rel=0.05), (override, k)
 
 
@@ -285,7 +288,7 @@ def test_cli_modes_and_dynamics_json(tmp_path):
     r = runner.invoke(app, ["modes", "--gearset", "linparker1999", "--json"])
     assert r.exit_code == 0, r.output
     modes = json.loads(r.stdout)["modes"]
-    assert modes[1]["frequency_Hz"] == pytest.approx(743.2, rel=0.01)
+    assert modes[1]["frequency_Hz"] == pytest.approx(743.2, rel=1e-4)
     out = tmp_path / "dyn"
     r = runner.invoke(app, ["dynamics", "--periods", "4", "--settle", "4", "--steps", "128", "--json", "--out", str(out)])
     assert r.exit_code == 0, r.output

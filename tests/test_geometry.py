@@ -1,4 +1,4 @@
-"""Geometry against the derived figures of model.md section 1 (exact to the digits shown)."""
+"""Geometry against the derived figures of docs/model.md section 9 (exact to the digits shown)."""
 
 import math
 
@@ -11,7 +11,7 @@ def rel(a, b):
 
 
 def test_base_radii_and_centre_distance(geo):
-    # model.md 1: 23.4923, 29.1305, 81.7533 mm given to 4 decimals -> 1e-5 relative is the
+    # docs/model.md section 9: 23.4923, 29.1305, 81.7533 mm given to 4 decimals -> 1e-5 relative is the
     # rounding of the reference, well inside the 1e-4 asked for.
     assert rel(geo.sun.base_radius_m, 23.4923e-3) < 1e-5
     assert rel(geo.planet.base_radius_m, 29.1305e-3) < 1e-5

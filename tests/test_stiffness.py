@@ -83,7 +83,7 @@ def test_involute_part_matches_tian_formulation(geo, chen):
 
 
 def test_sainsot_check_point():
-    # model.md section 8: h_fi = 3.4, theta_f = 0.0456585 rad; values given to 4 decimals
+    # docs/model.md section 9: h_fi = 3.4, theta_f = 0.0456585 rad; values given to 4 decimals
     L, M, P, Q = sainsot.lmpq(3.4, 0.0456585)
     assert L == pytest.approx(6.9341, abs=6e-5)
     assert M == pytest.approx(1.2353, abs=6e-5)
@@ -111,7 +111,7 @@ def test_iso6336_comparison(geo, chen):
         mesh = geo.sp if m == "sp" else geo.rp
         _, iso = iso6336.mesh_stiffness_N_per_m(z1, z2, mesh.internal, mesh.contact_ratio, geo.face_width_m)
         ours = mesh_stiffness(geo, chen.material, m, None, 200).geometric_stiffness_N_per_m.mean()
-        # potential-energy method and ISO differ by tens of percent (model.md section 2);
+        # potential-energy method and ISO differ by tens of percent (docs/model.md section 2);
         # 30 % is the bound the issue asks us to explain beyond.
         assert 0.7 < ours / iso < 1.3, (m, ours / iso)
     # ISO arithmetic: standard rack C_B = 0.975; c_th of z 25/31 gives 16.19 N/(mm um)

@@ -42,7 +42,7 @@ def test_engagement_counts(geo):
     assert n[0] == pytest.approx(4 * (1 - 1 / i))
     assert n[1] == n[2] == pytest.approx(25 / 31 * (1 - 1 / i))
     assert n[3] == pytest.approx(4 / i)
-    assert n[0] > n[3] > n[1]  # the sun wears fastest (model.md section 4)
+    assert n[0] > n[3] > n[1]  # the sun wears fastest (docs/model.md section 5)
     # kinematic check: planet revolutions relative to the carrier per sun revolution
     assert n[1] == pytest.approx((1 - 1 / i) * 25 / 31)
 
@@ -120,7 +120,7 @@ def test_stage_length_convergence(paper_runs):
 def test_paper_trends(paper_runs, geo):
     h = paper_runs["base"]
     final = h.profiles_m[-1][0]
-    # the sun wears most (model.md section 6)
+    # the sun wears most (docs/model.md section 9)
     assert final[0].max() > final[1:].max()
     # least near the pitch line, and not zero
     roll = h.flank_roll_m[0]
@@ -173,3 +173,32 @@ def test_batch_of_256_runs_and_samples_are_independent():
                                                         friction_coefficient=mu[i]), fast)
         assert len(one.profiles_m) <= len(h.profiles_m)
         assert np.array_equal(one.profiles_m[-1][0], h.profiles_m[-1][i])
+
+
+def test_reproduction_verdicts_are_computed(paper_runs):
+    """Each verdict of the reproduction report follows from its criterion: the trends the
+    tests above hold are reproduced, and a regression in a number flips its verdict."""
+    from taichi_wear.coupled import reproduce as R
+
+    study = {"all flanks, friction": (paper_runs["base"], stages_frame(paper_runs["base"])),
+             "sun only, friction": (paper_runs["sun_only"], stages_frame(paper_runs["sun_only"])),
+             "all flanks, no friction": (paper_runs["no_friction"], stages_frame(paper_runs["no_friction"]))}
+    m = R.metrics(study)
+
+    def verdicts(mm):
+        return {f["paper"]: f["verdict"] for f in R.findings(mm)}
+
+    v = verdicts(m)
+    for paper in ("sun wears most", "dedendum and addendum wear most, pitch line least but not zero",
+                  "maximum moves toward the pitch line", "planet and ring wear not negligible by 8e4",
+                  "sun-only gives close sun wear depth", "fluctuation of mesh force grows with wear",
+                  "early wear calms the system, later it deteriorates", "higher DTE harmonics grow"):
+        assert v[paper] == R.REPRODUCED, paper  # asserted as trends in test_paper_trends / test_variants
+    # a planet wearing more than the sun is no longer "the sun wears most"
+    assert verdicts(dict(m, wear_max_planet_sun_side_m=2 * m["wear_max_sun_m"]))["sun wears most"] == R.NOT_REPRODUCED
+    key = "friction raises DTE std (s-p): +54.4 %"
+    assert verdicts(dict(m, friction_change_dte_sp_m_std=-0.1))[key] == R.NOT_REPRODUCED
+    assert verdicts(dict(m, friction_change_dte_sp_m_std=0.544 * 3))[key] == R.DIRECTION_ONLY
+    assert verdicts(dict(m, friction_change_dte_sp_m_std=0.5))[key] == R.REPRODUCED
+    grown = dict(m, mesh_force_sp_N_std_last=0.5 * m["mesh_force_sp_N_std_first"])
+    assert verdicts(grown)["fluctuation of mesh force grows with wear"] == R.NOT_REPRODUCED

@@ -16,10 +16,15 @@ from . import life as lifelib
 def load_result_set(directory) -> tuple[pd.DataFrame, pd.DataFrame | None, dict]:
     d = Path(directory)
     if not (d / "manifest.json").is_file() or not (d / "samples.parquet").is_file():
-        raise SpecError("DIR", str(d), "not a complete taichi-wear result set (no manifest.json/samples.parquet)")
-    manifest = json.loads((d / "manifest.json").read_text())
-    samples = pd.read_parquet(d / "samples.parquet")
-    stages = pd.read_parquet(d / "stages") if (d / "stages").is_dir() else None
+        raise SpecError("directory", str(d), "not a complete taichi-wear result set (no manifest.json/samples.parquet)")
+    try:
+        manifest = json.loads((d / "manifest.json").read_text())
+        samples = pd.read_parquet(d / "samples.parquet")
+        stages = pd.read_parquet(d / "stages") if (d / "stages").is_dir() else None
+    except (ValueError, OSError) as exc:  # pyarrow's ArrowInvalid is a ValueError
+        raise SpecError("directory", str(d), f"a result file is unreadable ({type(exc).__name__}: "
+                        f"{str(exc).splitlines()[0][:200]}); finish or repair it with "
+                        "taichi-wear campaign SPEC --resume") from None
     return samples, stages, manifest
 
 

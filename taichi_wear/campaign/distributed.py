@@ -23,7 +23,7 @@ def _require():
     except ImportError:  # pragma: no cover - exercised only without the extra
         from ..errors import SpecError
 
-        raise SpecError("--scheduler/--workers", "dask", "needs the dask extra: pip install '.[dask]'") from None
+        raise SpecError("scheduler", "dask", "needs the dask extra: pip install '.[dask]'") from None
 
 
 try:

@@ -13,8 +13,10 @@ Layout of ``OUT/<name>/``: ``samples.parquet``, ``stages/part-<shard>.parquet``,
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
+import os
 import platform
 import shutil
 import time
@@ -117,19 +119,106 @@ def run_shard(resolved_spec: dict, shard: int, arch: str = "cpu", progress=None)
 
 
 class ResultSet:
-    """The directory of one campaign's results."""
+    """The directory of one campaign's results, ``OUT/<name>/``."""
 
     def __init__(self, root: Path, name: str):
         root = Path(root).resolve()
+        self.root = root
         self.dir = (root / name).resolve()
         if self.dir.parent != root:  # the spec's name pattern already forbids this
             raise SpecError("name", name, "must not leave the output root")
 
+    @property
+    def lock_file(self) -> Path:
+        """Beside the result set (``--overwrite`` deletes the set while its lock is held)."""
+        return self.root / f".{self.dir.name}.lock"
+
     def shard_file(self, shard: int) -> Path:
         return self.dir / "shards" / f"samples-{shard:05d}.parquet"
 
+    def part_file(self, kind: str, shard: int) -> Path:
+        """``stages`` or ``profiles`` part of a shard."""
+        return self.dir / kind / f"part-{shard:05d}.parquet"
+
     def done_shards(self) -> set[int]:
         return {int(p.stem.split("-")[1]) for p in (self.dir / "shards").glob("samples-*.parquet")}
+
+    def remove_temporaries(self) -> list[Path]:
+        """Delete the temporary files a killed writer left (``io.atomic_path`` names them
+        ``.<target>.<random>.tmp``); only the lock holder may call this."""
+        stale = [p for p in self.dir.rglob(".*.tmp") if p.is_file()]
+        for p in stale:
+            p.unlink()
+        return stale
+
+    def verified_shards(self, res: dict, bounds: list[tuple[int, int]]) -> tuple[set[int], dict[int, str]]:
+        """The finished shards whose files are readable and hold what they should (their
+        sample ids, this spec, the stage and profile parts the outputs ask for), and the
+        reason each other shard file was rejected; rejected shards' files are deleted so
+        that the shard is computed again."""
+        import pyarrow.parquet as pq
+
+        good, bad = set(), {}
+        want = spec_hash(res)
+        for i in sorted(self.done_shards()):
+            try:
+                if i >= len(bounds):
+                    raise ValueError("shard index beyond the spec's shards")
+                lo, hi = bounds[i]
+                table = pq.read_table(self.shard_file(i))
+                meta = table.schema.metadata or {}
+                spec = json.loads(meta.get(b"taichi_wear_spec", b"null"))
+                if spec is None or spec_hash(spec) != want:
+                    raise ValueError("written for another spec")
+                ids = table.column("sample_id").to_pylist()
+                if ids != list(range(lo, hi)):
+                    raise ValueError(f"holds samples {ids[:3]}... instead of {lo}..{hi - 1}")
+                for kind, wanted in (("stages", res["outputs"]["stages"]), ("profiles", res["outputs"]["profiles"])):
+                    if wanted:
+                        part = pq.read_table(self.part_file(kind, i), columns=["sample_id"]).column("sample_id")
+                        if len(part) and not set(part.to_pylist()) <= set(range(lo, hi)):
+                            raise ValueError(f"{kind} part holds samples of another shard")
+                good.add(i)
+            except Exception as exc:  # unreadable (truncated, corrupt) or inconsistent: recompute
+                bad[i] = f"{type(exc).__name__}: {exc}"
+                for f in (self.shard_file(i), self.part_file("stages", i), self.part_file("profiles", i)):
+                    f.unlink(missing_ok=True)
+        return good, bad
+
+
+class ResultSetLock:
+    """One writer at a time per result set: an exclusive ``flock`` on ``OUT/.<name>.lock``.
+    The kernel releases it when the holder exits or is killed, so a crash never leaves a
+    lock behind to block ``--resume``."""
+
+    def __init__(self, rs: ResultSet):
+        self.path = rs.lock_file
+        self.rs = rs
+        self.fd = None
+
+    def __enter__(self):
+        import fcntl
+
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.read(fd, 64).decode(errors="replace").strip() or "?"
+            os.close(fd)
+            raise SpecError("out_root", str(self.rs.dir), f"another taichi-wear campaign (pid {holder}) is writing "
+                            "this result set; wait for it to finish or choose another output") from None
+        os.ftruncate(fd, 0)
+        os.write(fd, str(os.getpid()).encode())
+        self.fd = fd
+        return self
+
+    def __exit__(self, *exc):
+        import fcntl
+
+        fcntl.flock(self.fd, fcntl.LOCK_UN)
+        os.close(self.fd)
+        self.fd = None
 
 
 def _meta(res: dict, extra: dict | None = None) -> dict:
@@ -143,35 +232,52 @@ def write_shard(rs: ResultSet, res: dict, shard: int, samples, stages, profiles)
 
     meta = _meta(res, {"shard": str(shard)})
     if stages is not None and res["outputs"]["stages"]:
-        write_parquet(stages, rs.dir / "stages" / f"part-{shard:05d}.parquet", meta)
+        write_parquet(stages, rs.part_file("stages", shard), meta)
     if profiles is not None:
-        write_parquet(profiles, rs.dir / "profiles" / f"part-{shard:05d}.parquet", meta)
+        write_parquet(profiles, rs.part_file("profiles", shard), meta)
     write_parquet(samples, rs.shard_file(shard), meta)  # last: marks the shard complete
 
 
-def prepare(spec: CampaignSpec, spec_text: str, out_root, resume: bool, overwrite: bool) -> tuple[ResultSet, dict]:
-    """Check the output directory against --resume / --overwrite and record the spec."""
+def _check_output_root(out_root) -> Path:
+    root = Path(out_root)
+    for parent in [root, *root.parents]:
+        if parent.exists():
+            if not parent.is_dir():
+                raise SpecError("out_root", str(root), f"{parent} exists and is not a directory")
+            break
+    return root
+
+
+def prepare(spec: CampaignSpec, spec_text: str, out_root, resume: bool, overwrite: bool,
+            rs: ResultSet | None = None) -> tuple[ResultSet, dict]:
+    """Check the output directory against ``resume`` / ``overwrite`` and record the spec.
+    Call it holding the result set's :class:`ResultSetLock`."""
     from ..io import atomic_path
 
     res = resolved(spec)
-    rs = ResultSet(Path(out_root), spec.name)
+    rs = rs or ResultSet(_check_output_root(out_root), spec.name)
     if resume and overwrite:
-        raise SpecError("--resume", True, "cannot be combined with --overwrite")
+        raise SpecError("resume", True, "cannot be combined with --overwrite")
+    if rs.dir.exists() and not rs.dir.is_dir():
+        raise SpecError("out_root", str(rs.dir), "exists and is not a directory")
     exists = rs.dir.exists() and any(rs.dir.iterdir())
     if exists and overwrite:
         if not ((rs.dir / "campaign.json").exists() or (rs.dir / "manifest.json").exists()):
-            raise SpecError("--overwrite", str(rs.dir), "not a taichi-wear result set; refusing to delete it")
+            raise SpecError("overwrite", str(rs.dir), "not a taichi-wear result set; refusing to delete it")
         shutil.rmtree(rs.dir)
         exists = False
     if exists and not resume:
-        raise SpecError("--out", str(rs.dir), "holds a result set already; pass --resume or --overwrite")
+        raise SpecError("out_root", str(rs.dir), "holds a result set already; pass --resume or --overwrite")
     if resume and exists:
         rec = rs.dir / "campaign.json"
         if not rec.exists():
-            raise SpecError("--resume", str(rs.dir), "no campaign.json: not a taichi-wear result set")
-        old = json.loads(rec.read_text())
-        if old["spec_hash"] != spec_hash(res):
-            raise SpecError("--resume", str(rs.dir), "the spec differs from the interrupted run's")
+            raise SpecError("resume", str(rs.dir), "no campaign.json: not a taichi-wear result set")
+        try:
+            old = json.loads(rec.read_text())
+        except ValueError:
+            raise SpecError("resume", str(rec), "campaign.json is unreadable: not resumable, use --overwrite") from None
+        if old.get("spec_hash") != spec_hash(res):
+            raise SpecError("resume", str(rs.dir), "the spec differs from the interrupted run's")
         return rs, res
     rs.dir.mkdir(parents=True, exist_ok=True)
     with atomic_path(rs.dir / "campaign.json") as tmp:
@@ -202,45 +308,78 @@ def _local_results(res: dict, todo: list[int], arch: str, on_stage):
         yield i, run_shard(res, i, arch, lambda st, c, a, i=i: on_stage(i, c, a))
 
 
+class Campaign:
+    """A prepared campaign whose result set this process holds the lock of."""
+
+    def __init__(self, spec: CampaignSpec, spec_text: str, rs: ResultSet, res: dict):
+        self.spec, self.spec_text, self.rs, self.res = spec, spec_text, rs, res
+
+    def execute(self, arch: str = "cpu", progress=None, executor=None) -> dict:
+        """Run the shards not finished yet and write samples.parquet and the manifest.
+
+        ``executor(res, todo, arch, on_stage)`` yields ``(shard, run_shard result)`` as shards
+        finish, in any order; the default runs them here one after another
+        (:mod:`taichi_wear.campaign.distributed` maps them onto a Dask cluster).  Whatever the
+        executor, only complete shards are written, each atomically, by this process.
+        Finished shards are checked first (:meth:`ResultSet.verified_shards`): a shard
+        damaged by a crash or a full disk is computed again.
+        """
+        from ..backend import init
+
+        spec, rs, res = self.spec, self.rs, self.res
+        rs.remove_temporaries()
+        bounds = shard_bounds(spec)
+        done, rejected = rs.verified_shards(res, bounds)
+        todo = [i for i in range(len(bounds)) if i not in done]
+        info = {i: {"shard": i, "samples": list(bounds[i]), "skipped": True} for i in done}
+        t0 = time.perf_counter()
+        n_done = sum(hi - lo for i, (lo, hi) in enumerate(bounds) if i in done)
+        partial: dict[int, float] = {}
+        limit = spec.life.cycle_limit
+
+        def report():
+            if progress:
+                progress(n_done + sum(partial.values()), None)
+
+        def on_stage(i, cycles, active):
+            lo, hi = bounds[i]
+            partial[i] = float(np.mean(np.where(active, cycles / limit, 1.0))) * (hi - lo)
+            report()
+
+        if executor is None:
+            init(arch)
+            executor = _local_results
+        report()
+        for i, (samples, stages, profiles, timings) in executor(res, todo, arch, on_stage):
+            write_shard(rs, res, i, samples, stages, profiles)
+            partial.pop(i, None)
+            n_done += bounds[i][1] - bounds[i][0]
+            info[i] = {"shard": i, "samples": list(bounds[i]), "file": str(rs.shard_file(i).relative_to(rs.dir)),
+                       **timings}
+            if i in rejected:
+                info[i]["recomputed_because"] = rejected[i]
+            report()
+        shard_info = [info[i] for i in sorted(info)]
+        return finish(rs, res, self.spec_text, arch, shard_info, time.perf_counter() - t0) | {"directory": str(rs.dir)}
+
+
+@contextlib.contextmanager
+def open_campaign(spec: CampaignSpec, spec_text: str, out_root="results", resume: bool = False,
+                  overwrite: bool = False):
+    """Lock the result set ``out_root/<name>/``, check it against ``resume`` / ``overwrite``
+    and record the spec (every refusal before any work starts), and yield a
+    :class:`Campaign` to execute; the lock is held until the block ends."""
+    rs = ResultSet(_check_output_root(out_root), spec.name)
+    if resume and overwrite:
+        raise SpecError("resume", True, "cannot be combined with --overwrite")
+    with ResultSetLock(rs):
+        rs, res = prepare(spec, spec_text, out_root, resume, overwrite, rs=rs)
+        yield Campaign(spec, spec_text, rs, res)
+
+
 def run_campaign(spec: CampaignSpec, spec_text: str, out_root="results", arch: str = "cpu",
                  resume: bool = False, overwrite: bool = False, progress=None, executor=None) -> dict:
-    """Run (or finish, with ``resume``) a campaign.
-
-    ``executor(res, todo, arch, on_stage)`` yields ``(shard, run_shard result)`` as shards
-    finish, in any order; the default runs them here one after another
-    (:mod:`taichi_wear.campaign.distributed` maps them onto a Dask cluster).  Whatever the
-    executor, only complete shards are written, each atomically, by this process.
-    """
-    from ..backend import init
-
-    rs, res = prepare(spec, spec_text, out_root, resume, overwrite)
-    bounds = shard_bounds(spec)
-    done = rs.done_shards()
-    todo = [i for i in range(len(bounds)) if i not in done]
-    info = {i: {"shard": i, "samples": list(bounds[i]), "skipped": True} for i in done}
-    t0 = time.perf_counter()
-    n_done = sum(hi - lo for i, (lo, hi) in enumerate(bounds) if i in done)
-    partial: dict[int, float] = {}
-    limit = spec.life.cycle_limit
-
-    def report():
-        if progress:
-            progress(n_done + sum(partial.values()), None)
-
-    def on_stage(i, cycles, active):
-        lo, hi = bounds[i]
-        partial[i] = float(np.mean(np.where(active, cycles / limit, 1.0))) * (hi - lo)
-        report()
-
-    if executor is None:
-        init(arch)
-        executor = _local_results
-    report()
-    for i, (samples, stages, profiles, timings) in executor(res, todo, arch, on_stage):
-        write_shard(rs, res, i, samples, stages, profiles)
-        partial.pop(i, None)
-        n_done += bounds[i][1] - bounds[i][0]
-        info[i] = {"shard": i, "samples": list(bounds[i]), "file": str(rs.shard_file(i).relative_to(rs.dir)), **timings}
-        report()
-    shard_info = [info[i] for i in sorted(info)]
-    return finish(rs, res, spec_text, arch, shard_info, time.perf_counter() - t0) | {"directory": str(rs.dir)}
+    """Run (or finish, with ``resume``) a campaign: :func:`open_campaign`, then
+    :meth:`Campaign.execute`."""
+    with open_campaign(spec, spec_text, out_root, resume, overwrite) as c:
+        return c.execute(arch, progress, executor)

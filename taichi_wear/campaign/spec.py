@@ -16,17 +16,21 @@ from typing import Annotated, Literal, Optional, Union
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
+from .. import limits as L
+from ..coupled.loop import WearSettings
 from ..errors import SpecError
 
+_W = WearSettings()  # the library's defaults of a coupled run
+
 Positive = Annotated[float, Field(gt=0)]
+# the inputs a batch can vary per sample and the physical range of each (taichi_wear.limits)
 SAMPLED_KEYS = {
-    # key: (allowed low, allowed high) of the physical value
-    "input_torque_Nm": (0.0, None),
-    "friction_coefficient": (0.0, 1.0),
-    "mesh_damping_ratio": (0.0, 1.0),
-    "friction_velocity_scale_m_per_s": (0.0, None),
-    "wear_coefficient_m2_per_N": (0.0, None),
-    "sun_only": (0.0, 1.0),
+    "input_torque_Nm": L.INPUT_TORQUE_NM,
+    "friction_coefficient": L.FRICTION_COEFFICIENT,
+    "mesh_damping_ratio": L.MESH_DAMPING_RATIO,
+    "friction_velocity_scale_m_per_s": L.FRICTION_VELOCITY_SCALE_M_PER_S,
+    "wear_coefficient_m2_per_N": L.WEAR_COEFFICIENT_M2_PER_N,
+    "sun_only": L.Range(0.0, 1.0, "a switch: 0 all flanks wear, 1 the sun alone"),
 }
 NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,99}$")
 
@@ -101,12 +105,12 @@ class GearsetRef(_Strict):
 class Life(_Strict):
     """Life criteria: wear depth on any flank, per gear, and an optional DTE growth."""
 
-    cycle_limit: Positive = 1e5
-    wear_limit_m: Optional[Positive] = None
-    wear_limit_sun_m: Optional[Positive] = None
-    wear_limit_planet_m: Optional[Positive] = None
-    wear_limit_ring_m: Optional[Positive] = None
-    dte_std_growth: Optional[Annotated[float, Field(gt=1)]] = None
+    cycle_limit: L.CYCLE_LIMIT.float_type = 1e5
+    wear_limit_m: Optional[L.WEAR_LIMIT_M.float_type] = None
+    wear_limit_sun_m: Optional[L.WEAR_LIMIT_M.float_type] = None
+    wear_limit_planet_m: Optional[L.WEAR_LIMIT_M.float_type] = None
+    wear_limit_ring_m: Optional[L.WEAR_LIMIT_M.float_type] = None
+    dte_std_growth: Optional[L.DTE_STD_GROWTH.float_type] = None
 
     @model_validator(mode="after")
     def _some_limit(self):
@@ -118,32 +122,34 @@ class Life(_Strict):
 
 
 class Simulation(_Strict):
-    wear_model: Literal["improved", "classic", "integral"] = "improved"
-    max_increment_m: Positive = 1e-6
-    steps_per_period: Annotated[int, Field(ge=16, le=8192)] = 256
-    first_settle_periods: Annotated[int, Field(ge=0)] = 30
-    settle_periods: Annotated[int, Field(ge=0)] = 6
-    record_periods: Annotated[int, Field(ge=1)] = 4
-    n_profile: Annotated[int, Field(ge=5, le=401)] = 41
+    """Resolution of the coupled loop; defaults are those of :class:`WearSettings`."""
+
+    wear_model: Literal["improved", "classic", "integral"] = _W.wear_model
+    max_increment_m: L.MAX_INCREMENT_M.float_type = _W.max_increment_m
+    steps_per_period: L.STEPS_PER_PERIOD.int_type = _W.steps_per_period
+    first_settle_periods: L.SETTLE_PERIODS.int_type = _W.first_settle_periods
+    settle_periods: L.SETTLE_PERIODS.int_type = _W.settle_periods
+    record_periods: L.RECORD_PERIODS.int_type = _W.record_periods
+    n_profile: L.N_PROFILE.int_type = _W.n_profile
     precision: Literal["f64", "f32"] = "f64"
 
 
 class Outputs(_Strict):
     stages: bool = True
     profiles: bool = False
-    profile_decimation: Annotated[int, Field(ge=1)] = 4
-    milestones: list[Positive] = [2e4, 4e4, 6e4, 8e4]
+    profile_decimation: Annotated[int, Field(ge=1, le=400)] = 4  # keep every k-th flank point (<= the grid)
+    milestones: list[L.CYCLE_LIMIT.float_type] = [2e4, 4e4, 6e4, 8e4]
 
 
 class Execution(_Strict):
-    batch_size: Annotated[int, Field(ge=1, le=1_000_000)] = 256
+    batch_size: L.BATCH_SIZE.int_type = 256
 
 
 class CampaignSpec(_Strict):
     name: str
     description: str = ""
-    samples: Annotated[int, Field(ge=1, le=10_000_000)]
-    seed: Annotated[int, Field(ge=0)]
+    samples: L.SAMPLES.int_type
+    seed: L.SEED.int_type
     sampling: Literal["random", "lhs", "sobol"] = "lhs"
     gearset: GearsetRef = GearsetRef()
     inputs: dict[str, Distribution] = {}
@@ -185,15 +191,30 @@ def parse_spec(data: dict) -> CampaignSpec:
         raise SpecError("simulation.steps_per_period", spec.simulation.steps_per_period,
                         f"RK4 would be unstable: the highest natural frequency needs at least {need} steps per mesh period")
     for key, dist in spec.inputs.items():
-        lo, hi = SAMPLED_KEYS[key]
+        rng = SAMPLED_KEYS[key]
         vals = [getattr(dist, f) for f in ("value", "low", "high", "mean", "median") if hasattr(dist, f)]
         vals += list(getattr(dist, "values", []))
         for v in vals:
-            if (lo is not None and v < lo) or (hi is not None and v > hi):
-                raise SpecError(f"inputs.{key}", v, f"outside the physical range [{lo}, {hi if hi is not None else 'inf'}]")
+            rng.check(f"inputs.{key}", v)
         if key == "sun_only" and not all(v in (0.0, 1.0) for v in vals):
             raise SpecError("inputs.sun_only", vals, "levels must be 0 or 1")
+    check_drawn_values(spec)
     return spec
+
+
+def check_drawn_values(spec: CampaignSpec) -> None:
+    """Every drawn value must lie in its input's physical range too: an unbounded
+    distribution (normal, lognormal) can reach outside it in the tails."""
+    from .design import build_design
+
+    design = build_design(spec)
+    for key in spec.inputs:
+        rng = SAMPLED_KEYS[key]
+        bad = ~design[key].map(rng.ok)
+        if bad.any():
+            v = float(design.loc[bad, key].iloc[0])
+            raise SpecError(f"inputs.{key}", v, f"a drawn value (sample {int(design.loc[bad, 'sample_id'].iloc[0])}) "
+                            f"lies {rng.message()}; narrow or truncate the distribution")
 
 
 def load_spec(path: str | Path, samples: int | None = None, batch_size: int | None = None) -> tuple[CampaignSpec, str]:

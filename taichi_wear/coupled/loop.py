@@ -3,7 +3,7 @@
 Per stage: TVMS of the worn profiles (stiffness kernel) -> dynamics, warm-started from the
 previous stage, a few mesh periods to settle and whole periods recorded with the contact
 integrals of every flank point (dynamics kernel) -> wear per engagement of every flank
-point -> times the engagements of a stage (Eq. 21) -> accumulated wear.
+point -> times the engagements of a stage (Eq. 19) -> accumulated wear.
 
 The stage length is adaptive (Flodin & Andersson, Wear 207 (1997) 16): each sample's stage
 lasts the number of cycles in which its fastest-wearing flank point gains
@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..dynamics.simulate import DEFAULT_STEPS_PER_PERIOD
 from ..geometry import FLANK_NAMES, N_FLANKS, PlanetaryGeometry
 from ..stiffness.load_sharing import solve_deflection
 from ..wear import archard
@@ -27,7 +28,8 @@ from ..wear.archard import WEAR_MODELS, wear_per_pass
 
 @dataclass(frozen=True)
 class WearSettings:
-    """Settings of a coupled run (units in names; defaults chosen in README)."""
+    """Settings of a coupled run (units in names; the defaults and their justification:
+    docs/model.md section 7)."""
 
     wear_model: str = "improved"      # improved (paper), classic (peak pressure), integral (int k p |v| dt)
     sun_only: bool = False            # wear the sun alone (paper Figs. 11-12)
@@ -38,7 +40,7 @@ class WearSettings:
     first_settle_periods: int = 30    # from static equilibrium
     settle_periods: int = 6           # after each profile update (warm start)
     record_periods: int = 4           # whole mesh periods recorded per stage
-    steps_per_period: int = 256
+    steps_per_period: int = DEFAULT_STEPS_PER_PERIOD
     max_stages: int = 1000
     milestones: tuple = ()            # cycle counts every sample's stages land on exactly
     flank_wear_limits_m: tuple = (None, None, None, None)  # per flank (sun, planet x2, ring)

@@ -1,4 +1,4 @@
-"""Reproduction of the paper's findings (model.md section 6): runs the study, writes
+"""Reproduction of the paper's findings (docs/model.md section 9): runs the study, writes
 ``results/chen2023/README.md`` and its figures.  ``taichi-wear reproduce`` calls it."""
 
 from __future__ import annotations
@@ -60,6 +60,122 @@ def _fmt(x, d=4):
     return f"{x:.{d}f}"
 
 
+def metrics(study: dict) -> dict:
+    """The numbers the findings are judged on, from the three runs of :func:`run_study`
+    (sample 0 of each): plain floats, so that :func:`findings` is a pure function of them."""
+    h, st = study["all flanks, friction"]
+    _, sts = study["sun only, friction"]
+    hn, stn = study["all flanks, no friction"]
+    fin = st.iloc[-1]
+    roll = h.flank_roll_m[0]
+    pitch = h.geometry.sun.base_radius_m * np.tan(h.geometry.sun.pressure_angle_rad)
+    final = h.profiles_m[-1][0]
+    ded = [abs(roll[np.argmax(np.where(roll < pitch, p[0, 0], -1))] - pitch) for p in h.profiles_m[1:]]
+    rough = lambda p: float(np.abs(np.diff(p, 2)).sum() / np.abs(p).sum())  # noqa: E731
+    jmin = int(np.argmin(final[0]))
+    dte = st["dte_sp_m_std"].to_numpy()
+    m = {f"wear_max_{f}_m": float(final[i].max()) for i, f in enumerate(("sun", "planet_sun_side", "planet_ring_side",
+                                                                          "ring"))}
+    m.update({
+        "sun_min_wear_m": float(final[0, jmin]), "sun_min_from_pitch_m": float(roll[jmin] - pitch),
+        "flank_spacing_m": float(roll[1] - roll[0]),
+        "dedendum_max_from_pitch_first_m": float(ded[0]), "dedendum_max_from_pitch_last_m": float(ded[-1]),
+        "sun_only_sun_wear_m": float(sts["wear_max_sun_m"].iloc[-1]),
+        "sun_only_dte_sp_change": float(sts["dte_sp_m_std"].iloc[-1] / fin["dte_sp_m_std"] - 1),
+        "sun_only_dte_rp_change": float(sts["dte_rp_m_std"].iloc[-1] / fin["dte_rp_m_std"] - 1),
+        "roughness_friction": rough(final[0]), "roughness_no_friction": rough(hn.profiles_m[-1][0][0]),
+        "dte_sp_std_first_m": float(dte[0]), "dte_sp_std_early_min_m": float(dte[1:4].min()),
+        "dte_sp_std_min_m": float(dte.min()), "dte_sp_std_last_m": float(dte[-1]),
+    })
+    for col in ("sun_velocity_x_m_per_s_max", "dte_sp_m_std", "dte_rp_m_std"):
+        m[f"friction_change_{col}"] = float(_at(st, 0, col) / _at(stn, 0, col) - 1)
+    for col in ("loaded_stiffness_sp_mean_N_per_m", "mesh_stiffness_sp_mean_N_per_m", "mesh_force_sp_N_std",
+                "load_sharing_dynamic_min", "dte_sp_h3_m"):
+        m[f"{col}_first"] = float(_at(st, 0, col))
+        m[f"{col}_last"] = float(fin[col])
+    m["mesh_force_sp_N_std_no_friction"] = float(_at(stn, 0, "mesh_force_sp_N_std"))
+    return m
+
+
+REPRODUCED, DIRECTION_ONLY, NOT_REPRODUCED = "reproduced", "direction only", "not reproduced"
+SIZE_FACTOR = 2.0  # a size "agrees" when ours is within a factor 2 of the paper's figure
+
+
+def verdict(direction: bool, size: bool | None = None) -> str:
+    """From the stated criterion: the direction (trend or sign) and, where the paper gives
+    a figure, the size."""
+    if not direction:
+        return NOT_REPRODUCED
+    return REPRODUCED if size in (None, True) else DIRECTION_ONLY
+
+
+def _size_agrees(ours: float, paper: float) -> bool:
+    return bool(np.sign(ours) == np.sign(paper) and 1 / SIZE_FACTOR <= abs(ours / paper) <= SIZE_FACTOR)
+
+
+def findings(m: dict) -> list[dict]:
+    """Each finding of the paper (docs/model.md section 9): what we got, the criterion, and
+    the verdict computed from it."""
+    um = 1e6
+    planet_ring = max(m["wear_max_planet_sun_side_m"], m["wear_max_planet_ring_side_m"], m["wear_max_ring_m"])
+    least = min(m["wear_max_planet_sun_side_m"], m["wear_max_planet_ring_side_m"], m["wear_max_ring_m"])
+    sun = m["wear_max_sun_m"]
+    so = m["sun_only_sun_wear_m"] / sun - 1
+    out = []
+
+    def add(paper, ours, criterion, direction, size=None):
+        out.append({"paper": paper, "ours": ours, "criterion": criterion, "verdict": verdict(direction, size)})
+
+    add("sun wears most", f"max wear at the end: sun {sun * um:.2f} um, planet (sun side) "
+        f"{m['wear_max_planet_sun_side_m'] * um:.2f}, planet (ring side) {m['wear_max_planet_ring_side_m'] * um:.2f}, "
+        f"ring {m['wear_max_ring_m'] * um:.2f} um", "sun maximum > every other flank's", sun > planet_ring)
+    add("dedendum and addendum wear most, pitch line least but not zero",
+        f"sun minimum {m['sun_min_wear_m'] * um:.3f} um at {m['sun_min_from_pitch_m'] * 1e3:+.2f} mm from the pitch point",
+        "sun minimum within two grid spacings of the pitch point, and > 0",
+        abs(m["sun_min_from_pitch_m"]) <= 2 * m["flank_spacing_m"] and m["sun_min_wear_m"] > 0)
+    add("maximum moves toward the pitch line", f"dedendum maximum {m['dedendum_max_from_pitch_first_m'] * 1e3:.2f} mm "
+        f"from the pitch point after the first stage, {m['dedendum_max_from_pitch_last_m'] * 1e3:.2f} mm at the end",
+        "distance at the end < after the first stage",
+        m["dedendum_max_from_pitch_last_m"] < m["dedendum_max_from_pitch_first_m"])
+    add("planet and ring wear not negligible by 8e4", f"planet/ring maxima {least / sun * 100:.0f}-"
+        f"{planet_ring / sun * 100:.0f} % of the sun's", "every planet and ring flank > 5 % of the sun's maximum",
+        least > 0.05 * sun)
+    add("sun-only gives close sun wear depth", f"sun {m['sun_only_sun_wear_m'] * um:.2f} um vs {sun * um:.2f} um "
+        f"({100 * so:+.1f} %)", "within 10 %", abs(so) < 0.10)
+    d_rp = m["sun_only_dte_rp_change"]
+    add("... but DTE differs by up to 8.1 % (p-r)", f"DTE std at the end: s-p {100 * m['sun_only_dte_sp_change']:+.1f} %, "
+        f"r-p {100 * d_rp:+.1f} %", f"direction: |r-p change| > 2 %; size: within a factor {SIZE_FACTOR:g} of 8.1 %",
+        abs(d_rp) > 0.02, 1 / SIZE_FACTOR <= abs(d_rp) / 0.081 <= SIZE_FACTOR)
+    add("friction smooths wear curves", f"roughness (sum of second differences / sum) of the sun profile "
+        f"{m['roughness_friction']:.3f} with friction, {m['roughness_no_friction']:.3f} without "
+        f"(s-p force std {m['mesh_force_sp_N_std_first']:.1f} N with, {m['mesh_force_sp_N_std_no_friction']:.1f} N "
+        "without)", "roughness with friction < without", m["roughness_friction"] < m["roughness_no_friction"])
+    for col, label, paper in (("sun_velocity_x_m_per_s_max", "friction raises the sun velocity peak", 0.755),
+                              ("dte_sp_m_std", "friction raises DTE std (s-p)", 0.544),
+                              ("dte_rp_m_std", "friction raises DTE std (r-p)", 0.720)):
+        ch = m[f"friction_change_{col}"]
+        add(f"{label}: +{paper * 100:.1f} %", f"{100 * ch:+.1f} %",
+            f"direction: > 0; size: within a factor {SIZE_FACTOR:g} of +{paper * 100:.1f} %", ch > 0,
+            _size_agrees(ch, paper))
+    k0, k1 = m["loaded_stiffness_sp_mean_N_per_m_first"], m["loaded_stiffness_sp_mean_N_per_m_last"]
+    g0, g1 = m["mesh_stiffness_sp_mean_N_per_m_first"], m["mesh_stiffness_sp_mean_N_per_m_last"]
+    add("wear lowers TVMS mainly in the double-tooth zone", f"loaded (effective) s-p mean stiffness {k0:.3e} -> {k1:.3e} "
+        f"N/m; geometric {g0:.3e} -> {g1:.3e} (fig17)", "loaded stiffness drops > 10 %, geometric < 1 %",
+        k1 < 0.9 * k0 and abs(g1 / g0 - 1) < 0.01)
+    f0, f1 = m["mesh_force_sp_N_std_first"], m["mesh_force_sp_N_std_last"]
+    add("fluctuation of mesh force grows with wear", f"s-p force std {f0:.1f} -> {f1:.1f} N", "end > start", f1 > f0)
+    l0, l1 = m["load_sharing_dynamic_min_first"], m["load_sharing_dynamic_min_last"]
+    add("load-sharing factor drops in dedendum/addendum", f"planet 0 minimum {l0:.4f} -> {l1:.4f}", "end < start",
+        l1 < l0)
+    add("early wear calms the system, later it deteriorates", f"s-p DTE std {m['dte_sp_std_first_m']:.3e} at 0, minimum "
+        f"{m['dte_sp_std_min_m']:.3e}, {m['dte_sp_std_last_m']:.3e} m at the end",
+        "the minimum of stages 1-3 < start < end",
+        m["dte_sp_std_early_min_m"] < m["dte_sp_std_first_m"] < m["dte_sp_std_last_m"])
+    h0, h1 = m["dte_sp_h3_m_first"], m["dte_sp_h3_m_last"]
+    add("higher DTE harmonics grow", f"s-p 3 f_m amplitude {h0 * um:.3f} -> {h1 * um:.3f} um", "end > start", h1 > h0)
+    return out
+
+
 def write_report(study: dict, directory) -> None:
     from pathlib import Path
 
@@ -71,69 +187,23 @@ def write_report(study: dict, directory) -> None:
     directory.mkdir(parents=True, exist_ok=True)
     gs = load_gearset("chen2023")
     h, st = study["all flanks, friction"]
-    hs, sts = study["sun only, friction"]
     hn, stn = study["all flanks, no friction"]
     save_run_figures(gs, h, st, profiles_frame(h), directory)
     pts = (0.0,) + MILESTONES
-    fin = st.iloc[-1]
-    roll = h.flank_roll_m[0]
-    pitch = h.geometry.sun.base_radius_m * np.tan(h.geometry.sun.pressure_angle_rad)
-    final = h.profiles_m[-1][0]
-    ded = [abs(roll[np.argmax(np.where(roll < pitch, p[0, 0], -1))] - pitch) * 1e3 for p in h.profiles_m[1:]]
-    rough = lambda p: float(np.abs(np.diff(p, 2)).sum() / np.abs(p).sum())  # noqa: E731
-    r_on, r_off = rough(final[0]), rough(hn.profiles_m[-1][0][0])
-    dte = st["dte_sp_m_std"].to_numpy()
-
-    def change(col):
-        return 100 * (_at(st, 0, col) / _at(stn, 0, col) - 1)
-
-    sun_only_dte = {m: 100 * (sts[f"dte_{m}_m_std"].iloc[-1] / fin[f"dte_{m}_m_std"] - 1) for m in ("sp", "rp")}
+    m = metrics(study)
     iv = study["improved_vs_integral"]
     L = []
     L.append("# Reproduction of Chen, Dong & Min (2023)\n")
     L.append("Regenerate with `taichi-wear reproduce` (writes this file and its figures; about ten "
-             "seconds on 2 cores once the kernels are compiled). Paper's gear set `chen2023`, improved Archard model, 8e4 sun "
-             "revolutions, defaults of README.md. One cycle = one sun revolution.\n")
-    L.append("## Findings (model.md section 6)\n")
-    L.append("| paper | ours | verdict |\n|---|---|---|")
-    L.append(f"| sun wears most | max wear at 8e4: sun {final[0].max() * 1e6:.2f} um, planet (sun side) "
-             f"{final[1].max() * 1e6:.2f}, planet (ring side) {final[2].max() * 1e6:.2f}, ring {final[3].max() * 1e6:.2f} um "
-             "| reproduced |")
-    jmin = int(np.argmin(final[0]))
-    L.append(f"| dedendum and addendum wear most, pitch line least but not zero | sun minimum {final[0, jmin] * 1e6:.3f} um "
-             f"at {(roll[jmin] - pitch) * 1e3:+.2f} mm roll from the pitch point; maxima in dedendum and addendum "
-             "(fig15) | reproduced |")
-    L.append(f"| maximum moves toward the pitch line | dedendum maximum {ded[0]:.2f} mm from the pitch point after the "
-             f"first stage, {ded[-1]:.2f} mm at 8e4 | {'reproduced' if ded[-1] < ded[0] else 'not reproduced'} |")
-    L.append(f"| planet and ring wear not negligible by 8e4 | planet/ring up to {final[1:].max() / final[0].max() * 100:.0f} % "
-             "of the sun's | reproduced |")
-    L.append(f"| sun-only gives close sun wear depth | sun {sts['wear_max_sun_m'].iloc[-1] * 1e6:.2f} um vs "
-             f"{fin['wear_max_sun_m'] * 1e6:.2f} um ({100 * (sts['wear_max_sun_m'].iloc[-1] / fin['wear_max_sun_m'] - 1):+.1f} %) | reproduced |")
-    L.append(f"| ... but DTE differs by up to 8.1 % (p-r) | DTE std at 8e4: s-p {sun_only_dte['sp']:+.1f} %, "
-             f"r-p {sun_only_dte['rp']:+.1f} % | partly: the DTE does differ while the sun wear stays close, but by "
-             "more than the paper's 8.1 %; cause not isolated (candidates: the unknown bearing and damping data, "
-             "our rigid ring rim) |")
-    L.append(f"| friction smooths wear curves | roughness (sum of second differences / sum) of the sun profile: "
-             f"{r_on:.3f} with friction, {r_off:.3f} without | not reproduced: here friction excites the sun's translational "
-             "vibration (below) and with it the mesh-force fluctuation, and the wear follows that force along the "
-             f"profile (s-p force std {_at(st, 0, 'mesh_force_sp_N_std'):.1f} N with, {_at(stn, 0, 'mesh_force_sp_N_std'):.1f} N "
-             "without friction) |")
-    L.append(f"| friction raises vibration: sun velocity peak +75.5 % | {change('sun_velocity_x_m_per_s_max'):+.1f} % | reproduced |")
-    L.append(f"| DTE std +54.4 % (s-p), +72.0 % (p-r) with friction | {change('dte_sp_m_std'):+.1f} %, "
-             f"{change('dte_rp_m_std'):+.1f} % | not reproduced: in our model the DTE fluctuation is set by the "
-             "stiffness variation; friction (2.6 % of the power at mu = 0.16) mainly drives the sun's translation |")
-    L.append(f"| wear lowers TVMS mainly in the double-tooth zone | loaded (effective) s-p mean stiffness "
-             f"{_at(st, 0, 'loaded_stiffness_sp_mean_N_per_m'):.3e} -> {fin['loaded_stiffness_sp_mean_N_per_m']:.3e} N/m; "
-             f"geometric {_at(st, 0, 'mesh_stiffness_sp_mean_N_per_m'):.3e} -> {fin['mesh_stiffness_sp_mean_N_per_m']:.3e} (fig17) "
-             "| reproduced |")
-    L.append(f"| fluctuation of mesh force grows with wear | s-p force std {_at(st, 0, 'mesh_force_sp_N_std'):.1f} -> "
-             f"{fin['mesh_force_sp_N_std']:.1f} N | reproduced |")
-    L.append(f"| load-sharing factor drops in dedendum/addendum | planet 0 minimum {_at(st, 0, 'load_sharing_dynamic_min'):.4f} -> "
-             f"{fin['load_sharing_dynamic_min']:.4f} | {'reproduced' if fin['load_sharing_dynamic_min'] < _at(st, 0, 'load_sharing_dynamic_min') else 'not reproduced'} |")
-    L.append(f"| early wear calms the system, later it deteriorates | s-p DTE std {dte[0]:.3e} at 0, minimum "
-             f"{dte.min():.3e}, {dte[-1]:.3e} m at 8e4 | reproduced |")
-    L.append(f"| higher DTE harmonics grow | s-p 3 f_m amplitude {_at(st, 0, 'dte_sp_h3_m') * 1e6:.3f} -> "
-             f"{fin['dte_sp_h3_m'] * 1e6:.3f} um | reproduced |")
+             "seconds on 2 cores once the kernels are compiled). Paper's gear set `chen2023`, improved Archard model, "
+             "8e4 sun revolutions, the defaults of docs/model.md. One cycle = one sun revolution.\n")
+    L.append("## Findings (docs/model.md section 9)\n")
+    L.append(f"Each verdict is computed from the criterion beside it: *{REPRODUCED}* when the direction holds and, "
+             f"where the paper gives a figure, ours lies within a factor {SIZE_FACTOR:g} of it; *{DIRECTION_ONLY}* "
+             f"when only the direction holds; *{NOT_REPRODUCED}* otherwise.\n")
+    L.append("| paper | ours | criterion | verdict |\n|---|---|---|---|")
+    for f in findings(m):
+        L.append(f"| {f['paper']} | {f['ours']} | {f['criterion']} | {f['verdict']} |")
     L.append("\n## Table 4: sun x-velocity [m/s] (carrier frame)\n")
     L.append("| N | paper std | ours std | paper max | ours max | paper min | ours min | ours std, no friction |\n|---|---|---|---|---|---|---|---|")
     for i, n in enumerate(pts):
@@ -146,19 +216,12 @@ def write_report(study: dict, directory) -> None:
         L.append(f"| {n:.0e} | {TABLE5['mean'][i]} | {_fmt(_at(st, n, 'load_sharing_dynamic_mean'))} | {TABLE5['std'][i]} | "
                  f"{_fmt(_at(st, n, 'load_sharing_dynamic_std'))} | {TABLE5['max'][i]} | {_fmt(_at(st, n, 'load_sharing_dynamic_max'))} | "
                  f"{TABLE5['min'][i]} | {_fmt(_at(st, n, 'load_sharing_dynamic_min'))} |")
-    L.append("\nThe unworn values (N = 0) lie near the paper's without friction (std "
-             f"{_fmt(_at(stn, 0, 'sun_velocity_x_m_per_s_std'))} vs 0.0087 m/s); with friction our sun vibrates "
-             "about three times more. The paper's bearing, damping and carrier data are unknown (model.md section 7); "
-             "defaults were chosen from published values and not tuned to these tables (model.md section 9).\n")
-    L.append("## Friction on versus off (N = 0)\n")
-    L.append("| quantity | paper | ours |\n|---|---|---|")
-    for col, lab in (("sun_velocity_x_m_per_s_max", "sun velocity peak"), ("dte_sp_m_std", "DTE std s-p"),
-                     ("dte_rp_m_std", "DTE std r-p")):
-        L.append(f"| {lab} | +{PAPER_FRICTION[col]} % | {change(col):+.1f} % |")
-    L.append("\n## Improved versus time-integral Archard model under the dynamic load\n")
+    L.append("\nThe paper's bearing, damping and carrier data are unknown (docs/model.md section 7); the defaults were "
+             "chosen from published values and not tuned to these tables.\n")
+    L.append("## Improved versus time-integral Archard model under the dynamic load\n")
     L.append(f"Over the sun, planet and ring profile points that wear, |improved / integral - 1| has median "
              f"{iv['median'] * 100:.2f} % and 95th percentile {iv['p95'] * 100:.2f} % (an independent implementation "
-             "found 2 % and 9%); under a constant load the two agree to 1e-9 (tests/test_wear.py).\n")
+             "found 2 % and 9 %); under a constant load the two agree to 1e-9 (tests/test_wear.py).\n")
     L.append("## Figures\n")
     L.append("- `fig15_wear_profiles.png`: wear depth along each flank at several cycle counts (paper Fig. 15).")
     L.append("- `fig17_tvms.png`: geometric and loaded mesh stiffness over a mesh period as wear grows (Figs. 17, 19).")

@@ -11,6 +11,8 @@ import time
 
 import numpy as np
 
+from ..layouts import MeshInfo
+
 
 def flops_per_step(n_planets: int, slots: int) -> float:
     """Floating-point operations of one RK4 step, counted from the kernel source (add,
@@ -107,14 +109,17 @@ def compile_times() -> dict:
     return {"cold_s": out["cold"], "warm_s": out["warm"]}
 
 
-def run_bench(batches=(1, 64, 1024, 8192), arch: str = "cpu", precision: str = "f64",
+DEFAULT_BATCHES = (1, 64, 1024, 8192)
+
+
+def run_bench(batches=DEFAULT_BATCHES, arch: str = "cpu", precision: str = "f64",
               with_compile: bool = True) -> dict:
     from ..backend import cpu_threads, fast_math_enabled, init
 
     init(arch)
     p = _problem(1)
     tab = p.tables
-    flops = flops_per_step(p.model.n_planets, int(tab.info[:, 3].max()))
+    flops = flops_per_step(p.model.n_planets, int(tab.info[:, MeshInfo.SLOTS].max()))
     rows = []
     for B in batches:
         ti_rate = time_taichi(B, precision, arch)

@@ -10,7 +10,7 @@ tests hold this kernel to):
 
 with pair loads F_mi = max(0, k_mi(t) max(0, delta_m - e_mi) + c_m deltad_m k_mi / K_act)
 (Eq. 20 with Eq. 16 damping shared in proportion to stiffness), friction
-f_mi = -mu F_mi tanh(v_slide / v0) along the common tangent (Sec. 2.1), v_slide = G_mi .
+f_mi = -mu F_mi s(v_slide / v0), s(x) = x / sqrt(1 + x^2), along the common tangent (Sec. 2.1), v_slide = G_mi .
 (qd + qd_nominal), rho_mi(t) the nominal contact roll of pair slot i.
 
 What makes it fast on a CPU (each measured with ``taichi-wear bench``): the contact states

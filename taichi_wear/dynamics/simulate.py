@@ -249,7 +249,7 @@ class DynamicsProblem:
         e = np.concatenate([np.repeat(e_mean[:, :1], N, 1), np.repeat(e_mean[:, 1:], N, 1)], 1)
         K = Kb[None] + (J.T[None] * k[:, None, :]) @ J  # [B, ndof, ndof], one matrix per sample
         f = (k * e) @ J
-        f[:, 2] += self.par[:, 0] / m.radius_sun_m
+        f[:, 2] += self.par[:, SampleParam.TORQUE] / m.radius_sun_m  # u_s: DOF 2
         if m.bearing_k[0, 2] == 0 and m.bearing_k[2, 2] == 0:
             # sun and carrier both free to turn (the gearbox's own rotation is a zero mode,
             # e.g. Lin & Parker's example): K is singular, take the least-squares solution

@@ -1,6 +1,6 @@
 """Mesh stiffness of ISO 6336-1:2019, Method B (single stiffness c' and mesh stiffness
 c_gamma_alpha of spur gears), a cross-check of the potential-energy TVMS.
-Coefficients as restated in model.md section 8.
+Coefficients as restated in docs/model.md section 2.
 """
 
 from __future__ import annotations

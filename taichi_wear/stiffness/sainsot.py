@@ -1,7 +1,7 @@
 """Fillet-foundation (gear body) flexibility of Sainsot, Velex & Duverger, J. Mech. Des. 126
 (2004) 748 -- the paper's Eq. 15 and ref. 39.
 
-Conventions stated here, since public codes differ (model.md section 8):
+Conventions stated here, since public codes differ (docs/model.md section 2):
 * theta_f [rad] is the half angle of the tooth at the root circle, seen from the gear centre;
 * S_f [m] is the arc 2 r_f theta_f (not the chord);
 * u_f [m] is the distance along the tooth centre line from the root circle to the point
@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 # Sainsot et al. (2004), Table 1: X* = A/theta_f^2 + B h_fi^2 + C h_fi/theta_f + D/theta_f
-# + E h_fi + F, rows L*, M*, P*, Q*, columns A..F (model.md section 8, checked there against
+# + E h_fi + F, rows L*, M*, P*, Q*, columns A..F (docs/model.md section 2, checked there against
 # two sources; D of L* is 4.7702e-3).
 COEFFICIENTS = np.array([
     [-5.574e-5, -1.9986e-3, -2.3015e-4, 4.7702e-3, 0.0271, 6.8045],

@@ -4,7 +4,7 @@ Host orchestration: builds the contact positions of every pair over one base pit
 the Taichi kernel (or the NumPy reference) for the tooth compliances, and combines them in
 series with the Hertz term,
 
-    1/k_pair = 1/k_h + sum over both teeth (1/k_b + 1/k_s + 1/k_a + 1/k_f)   (paper Eq. 16).
+    1/k_pair = 1/k_h + sum over both teeth (1/k_b + 1/k_s + 1/k_a + 1/k_f)   (paper Eq. 5).
 """
 
 from __future__ import annotations

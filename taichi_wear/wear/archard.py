@@ -3,7 +3,7 @@
 * Hertz line contact of two cylinders (Eq. 18): 1/E* = (1 - nu1^2)/E1 + (1 - nu2^2)/E2,
   half-width a = sqrt(4 F R / (pi B E*)), peak pressure p0 = 2 F / (pi a B),
   p(x) = p0 sqrt(1 - x^2/a^2).
-* Sliding distance of a surface point in one pass (Eq. 19): s_1 = 2 a |v1 - v2| / v1.
+* Sliding distance of a surface point in one pass (Eq. 18): s_1 = 2 a |v1 - v2| / v1.
 * Archard (Eq. 17): depth = k p s [m], k the dimensional wear coefficient [m^2/N = 1/Pa].
 * Wear coefficient from a reciprocating test (Eq. 22): k = V / (2 W L Q t).
 """
@@ -42,12 +42,12 @@ def hertz_peak_pressure_Pa(force_N, half_width_m, face_width_m):
 
 
 def sliding_distance_m(half_width_m, v_self_m_per_s, v_other_m_per_s):
-    """s = 2 a |v_self - v_other| / v_self: slip of a surface point during one pass (Eq. 19)."""
+    """s = 2 a |v_self - v_other| / v_self: slip of a surface point during one pass (Eq. 18)."""
     return 2 * half_width_m * np.abs(v_self_m_per_s - v_other_m_per_s) / np.abs(v_self_m_per_s)
 
 
 def archard_depth_m(wear_coefficient_m2_per_N, pressure_Pa, sliding_m, engagements=1.0):
-    """Delta e = k p s per engagement, times the number of engagements (Eqs. 17, 21)."""
+    """Delta e = k p s per engagement, times the number of engagements (Eqs. 17, 19)."""
     return wear_coefficient_m2_per_N * np.asarray(pressure_Pa) * np.asarray(sliding_m) * engagements
 
 
@@ -65,7 +65,7 @@ def wear_coefficient_from_test(volume_m3: float, load_N: float, stroke_m: float,
 
 def engagements_per_sun_revolution(z_sun: int, z_planet: int, z_ring: int, n_planets: int) -> np.ndarray:
     """Engagements of one tooth flank per revolution of the sun (fixed frame), in the
-    flank order sun, planet (sun side), planet (ring side), ring (model.md section 4):
+    flank order sun, planet (sun side), planet (ring side), ring (docs/model.md section 5):
     i = 1 + z_r/z_s; sun N_p (1 - 1/i); planet (z_s/z_p)(1 - 1/i) on each flank;
     ring N_p / i.  A "cycle" of this package is one sun revolution."""
     i = 1 + z_ring / z_sun

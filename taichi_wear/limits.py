@@ -1,0 +1,106 @@
+"""Physical ranges of every numeric input: gear sets, campaign specs and command-line
+options all take their bounds from this one table, each with its reason, so a value outside
+them is refused with a one-line error naming the key, the value and why.
+
+The bounds are generous (they admit every gear set and operating point in the literature we
+know of) and exist to catch typos and unit slips (a torque in N mm, a stage of 1e300 m).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Annotated
+
+from pydantic import AfterValidator
+
+from .errors import SpecError
+
+
+@dataclass(frozen=True)
+class Range:
+    """low <= value <= high (``low_open``: low < value), in the unit of the key's name."""
+
+    low: float
+    high: float
+    reason: str
+    low_open: bool = False
+
+    def ok(self, value: float) -> bool:
+        above = value > self.low if self.low_open else value >= self.low
+        return bool(above and value <= self.high)
+
+    def describe(self) -> str:
+        return f"{'(' if self.low_open else '['}{self.low:g}, {self.high:g}]"
+
+    def message(self) -> str:
+        return f"outside {self.describe()}: {self.reason}"
+
+    def check(self, key: str, value) -> None:
+        """Raise :class:`SpecError` naming ``key`` unless ``value`` lies in the range."""
+        if value is not None and not self.ok(value):
+            raise SpecError(key, value, self.message())
+
+    def validator(self, value):
+        """For pydantic fields (the key is added by the model's error handling)."""
+        if not self.ok(value):
+            raise ValueError(self.message())
+        return value
+
+    @property
+    def float_type(self):
+        """A pydantic float type restricted to this range."""
+        return Annotated[float, AfterValidator(self.validator)]
+
+    @property
+    def int_type(self):
+        """A pydantic int type restricted to this range."""
+        return Annotated[int, AfterValidator(self.validator)]
+
+
+# --- material and gear geometry -------------------------------------------------------
+YOUNGS_MODULUS_PA = Range(1e9, 1e12, "elastic moduli of gear materials run from ~1 GPa (polymers) to ~700 GPa (carbides)")
+MODULE_M = Range(1e-4, 0.1, "0.1 mm (instrument gears) to 100 mm (mill drives)")
+PRESSURE_ANGLE_DEG = Range(10.0, 35.0, "generating pressure angles in use run from 14.5 to 25 deg (ISO 53: 20 deg)")
+FACE_WIDTH_M = Range(1e-4, 2.0, "0.1 mm to 2 m")
+TEETH = Range(3, 1000, "a gear has at least 3 teeth; planetary members beyond ~500 teeth are unknown")
+ADDENDUM_COEFFICIENT = Range(0.5, 1.5, "stub (0.8) to high-addendum (1.3) basic racks; ISO 53: 1.0")
+TIP_CLEARANCE_COEFFICIENT = Range(0.0, 0.5, "ISO 53 basic racks use 0.25 (0.1-0.4)")
+RADIUS_M = Range(0.0, 10.0, "a radius of more than 10 m is a unit slip", low_open=True)
+MASS_KG = Range(0.0, 1e5, "up to 100 t: the largest planetary stages weigh a few tonnes", low_open=True)
+INERTIA_KG_M2 = Range(0.0, 1e6, "a moment of inertia above 1e6 kg m^2 is a unit slip", low_open=True)
+
+# --- supports, contact, operating point -------------------------------------------------
+BEARING_STIFFNESS_N_PER_M = Range(0.0, 1e13, "rolling bearings are 1e7-1e10 N/m; 1e13 is rigid for any gear set")
+MESH_STIFFNESS_N_PER_M = Range(1e5, 1e12, "tooth-pair stiffness is ~14 N/(mm um) per mm face width (ISO 6336-1)")
+BEARING_DAMPING_RATIO = Range(0.0, 2.0, "a ratio of critical damping; above 2 the support is a dashpot")
+MESH_DAMPING_RATIO = Range(0.0, 0.5, "published mesh damping ratios lie in 0.03-0.17 (Eq. 16)")
+FRICTION_COEFFICIENT = Range(0.0, 1.0, "sliding friction of lubricated to dry steel is 0.01-0.6")
+FRICTION_VELOCITY_SCALE_M_PER_S = Range(1e-6, 1.0, "regularisation speed of sgn(v_slide); sliding speeds are ~0.1-10 m/s")
+WEAR_COEFFICIENT_M2_PER_N = Range(1e-20, 1e-10, "dimensional Archard coefficients of steels lie in 1e-18-1e-13 m^2/N "
+                                  "(paper Table 3: 1.2-2.7e-15)")
+INPUT_TORQUE_NM = Range(0.0, 1e7, "the largest gearboxes (wind turbines) carry ~5e6 N m", low_open=True)
+INPUT_SPEED_RPM = Range(0.0, 1e5, "100 000 rpm is beyond any planetary input", low_open=True)
+MESH_FREQUENCY_HZ = Range(0.0, 1e6, "a mesh frequency above 1 MHz is a unit slip", low_open=True)
+
+# --- life criteria ------------------------------------------------------------------------
+CYCLE_LIMIT = Range(1.0, 1e12, "sun revolutions; 1e12 is ~1e7 hours at 1500 rpm, over a thousand years")
+WEAR_LIMIT_M = Range(0.0, 1e-3, "a wear depth of 1 mm destroys any tooth this model describes (limits are ~1-100 um)",
+                     low_open=True)
+DTE_STD_GROWTH = Range(1.0, 1e3, "a factor on the unworn s-p DTE std", low_open=True)
+
+# --- resolution of the coupled loop ----------------------------------------------------------
+MAX_INCREMENT_M = Range(1e-9, 1e-5, "largest wear increment per stage: above 10 um one stage would run a whole life "
+                        "at the unworn wear rate; below 1 nm the stage budget runs out")
+STEPS_PER_PERIOD = Range(16, 8192, "RK4 steps per mesh period (stability is checked separately)")
+SETTLE_PERIODS = Range(0, 10_000, "mesh periods integrated before recording")
+RECORD_PERIODS = Range(1, 1_000, "whole mesh periods recorded per stage")
+PERIODS = Range(1, 100_000, "mesh periods of one dynamic run")
+N_PROFILE = Range(5, 401, "grid points per flank")
+MESH_POSITIONS = Range(8, 100_000, "mesh positions per base pitch")
+QUADRATURE_POINTS = Range(2, 256, "Gauss points per potential-energy integral")
+
+# --- campaign size --------------------------------------------------------------------------
+SAMPLES = Range(1, 10_000_000, "samples of one campaign")
+BATCH_SIZE = Range(1, 1_000_000, "samples per shard (one batched Taichi run)")
+WORKERS = Range(1, 4096, "Dask worker processes of a local cluster")
+SEED = Range(0, 2**63 - 1, "numpy SeedSequence entropy")
