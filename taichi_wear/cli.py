@@ -26,7 +26,7 @@ from .errors import SpecError
 from .geometry import FLANK_NAMES
 
 # library parameter names -> the command-line flag a user typed
-FLAGS = {"out_root": "--out", "resume": "--resume", "overwrite": "--overwrite", "scheduler": "--scheduler",
+FLAGS = {"overrides": "--set", "out_root": "--out", "resume": "--resume", "overwrite": "--overwrite", "scheduler": "--scheduler",
          "workers": "--workers", "directory": "DIR", "spec": "SPEC.toml"}
 
 
@@ -46,7 +46,7 @@ class _OneLineErrors(TyperGroup):
         except click_exceptions.ClickException as e:
             typer.echo(f"error: {e.format_message()}", err=True)
             rv = e.exit_code
-        except click_exceptions.Abort:
+        except typer.Abort:
             typer.echo("aborted", err=True)
             rv = 1
         if standalone_mode:

@@ -177,12 +177,12 @@ def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...]) -> dict:
     out = copy.deepcopy(data)
     for item in overrides:
         if "=" not in item:
-            raise SpecError("--set", item, "expected key=value")
+            raise SpecError("overrides", item, "expected key=value")
         key, _, text = item.partition("=")
         key = key.strip()
         parts = key.split(".")
         if not key or any(not p for p in parts):
-            raise SpecError("--set", item, "empty key")
+            raise SpecError("overrides", item, "empty key")
         node = out
         for p in parts[:-1]:
             child = node.get(p)

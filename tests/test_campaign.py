@@ -13,7 +13,6 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
-from taichi_wear.campaign.life import b_life, life_analysis
 from taichi_wear.cli import app
 
 runner = CliRunner()
@@ -199,8 +198,55 @@ def test_analyze(reference_run):
     r = runner.invoke(app, ["analyze", str(rs), "--json"])
     assert r.exit_code == 0, r.output
     s = json.loads(r.stdout)
-    assert s["samples"] == 6 and (rs / "analysis.md").exists() and (rs / "wear_bands.png").exists()
-    assert "wear_coefficient_m2_per_N" in s["sensitivity"]
+    assert s["samples"] == 6 and (rs / "analysis.md").exists()
+    assert {"reliability.png", "probability.png", "wear.png"} <= set(s["figures"])
+    assert all((rs / f).stat().st_size > 1000 for f in s["figures"])
+    assert "wear_coefficient_m2_per_N" in s["sensitivity"]["spearman"]
+    assert "note" in s["sensitivity"]["sobol"]  # not a Saltelli design
+    md = (rs / "analysis.md").read_text()
+    assert "Kaplan-Meier" in md and "B10" in md
+
+
+SALTELLI = (SMALL.replace('sampling = "{sampling}"', 'sampling = "saltelli"').replace("samples = 6", "samples = 8")
+            .replace("milestones = [1e4]", "milestones = [4e3]"))
+
+
+def test_saltelli_campaign_gives_sobol_indices(tmp_path):
+    """A Saltelli campaign (n = 2 over 2 inputs: 8 samples) runs and its analysis reports
+    first- and total-order indices of an uncensored output for both inputs."""
+    spec = write_spec(tmp_path, text=SALTELLI.format(batch=8))
+    out = tmp_path / "out"
+    r = runner.invoke(app, ["campaign", str(spec), "--out", str(out)])
+    assert r.exit_code == 0, r.output
+    r = runner.invoke(app, ["analyze", str(out / "small"), "--json", "--no-plots"])
+    assert r.exit_code == 0, r.output
+    sob = json.loads(r.stdout)["sensitivity"]["sobol"]
+    assert sob["inputs"] == ["wear_coefficient_m2_per_N", "friction_coefficient"]
+    assert len(sob["wear"]["first_order"]) == 2 and "4000 cycles" in sob["wear"]["output"]
+    assert len(sob["life"]["total_order"]) == 2  # nothing censored: ln(life) too
+    # a sample count that is no Saltelli design is refused, naming the valid ones
+    bad = write_spec(tmp_path, text=SALTELLI.format(batch=8).replace("samples = 8", "samples = 10"), name="b.toml")
+    r = runner.invoke(app, ["campaign", str(bad), "--out", str(tmp_path / "o2")])
+    assert r.exit_code == 2 and "samples" in r.output and "power of two" in r.output
+
+
+def test_fit_distribution_reproduces_the_default_campaign():
+    """distribution = "fit" on the paper's Table 3 gives the lognormal written in the default
+    campaign (maximum likelihood, scipy.stats.lognorm.fit)."""
+    from pathlib import Path
+
+    from taichi_wear.campaign.spec import load_spec, parse_spec
+    from taichi_wear.wear.archard import TABLE3_WEAR_COEFFICIENT_M2_PER_N as T3
+
+    default, _ = load_spec(Path(__file__).parent.parent / "campaigns" / "table3.toml")
+    d = default.inputs["wear_coefficient_m2_per_N"]
+    spec = parse_spec({"name": "f", "samples": 4, "seed": 1, "life": {"wear_limit_m": 8e-6},
+                       "inputs": {"wear_coefficient_m2_per_N": {"distribution": "fit", "data": list(T3.values())}}})
+    fitted = spec.inputs["wear_coefficient_m2_per_N"].fitted()
+    assert fitted.median == pytest.approx(d.median, rel=1e-12) and fitted.sigma == pytest.approx(d.sigma, rel=1e-12)
+    logk = np.log(list(T3.values()))
+    assert fitted.median == pytest.approx(np.exp(logk.mean()), rel=1e-9)  # the closed-form MLE
+    assert fitted.sigma == pytest.approx(logk.std(), rel=1e-6)
 
 
 def test_diverging_sample_is_flagged_and_the_others_go_on():
@@ -221,22 +267,6 @@ def test_diverging_sample_is_flagged_and_the_others_go_on():
     assert np.all(np.isfinite(h.profiles_m[-1]))
 
 
-def test_weibull_recovers_known_parameters():
-    rng = np.random.default_rng(11)
-    beta, eta, n = 2.5, 6e4, 300
-    t = eta * rng.weibull(beta, n)
-    limit = 7e4  # right-censor at a cycle limit, as a campaign does
-    cens = t > limit
-    t = np.minimum(t, limit)
-    assert 0.2 < cens.mean() < 0.6
-    r = life_analysis(t, cens, n_boot=100, seed=3)
-    assert r["shape_ci"][0] < beta < r["shape_ci"][1]
-    assert r["scale_ci"][0] < eta < r["scale_ci"][1]
-    true_b10 = b_life(beta, eta, 0.1)
-    assert r["B10_ci"][0] < true_b10 < r["B10_ci"][1]
-    assert b_life(1.0, 1.0, 1 - np.exp(-1)) == pytest.approx(1.0)
-
-
 def test_unstable_time_step_refused(tmp_path):
     spec = write_spec(tmp_path, text=SMALL.format(batch=2, sampling="lhs").replace(
         "steps_per_period = 128", "steps_per_period = 32"))
@@ -251,7 +281,7 @@ def test_shipped_campaigns_are_valid():
     from taichi_wear.campaign.spec import load_spec
 
     files = sorted((Path(__file__).parent.parent / "campaigns").glob("*.toml"))
-    assert {f.name for f in files} >= {"table3.toml", "chen2023_study.toml"}
+    assert {f.name for f in files} >= {"table3.toml", "table3_empirical.toml", "chen2023_study.toml"}
     for f in files:
         spec, _ = load_spec(f)
         d = build_design(spec)

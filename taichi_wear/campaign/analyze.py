@@ -1,5 +1,11 @@
-"""``taichi-wear analyze DIR``: life distribution, reliability, wear progression bands and
-sensitivity of a campaign's result set, with plots and a Markdown summary beside the data."""
+"""``taichi-wear analyze DIR``: the life analysis of a campaign's result set, with plots and
+a Markdown summary beside the data (keys: docs/outputs.md).
+
+Distribution-free first: Kaplan-Meier reliability and B-lives with their interval; the
+parametric candidates (:mod:`taichi_wear.campaign.life`) beside them, ranked by AIC, with
+warnings when they do not describe the data; variance-based sensitivity when the campaign
+was sampled with a Saltelli design, and rank correlations always.
+"""
 
 from __future__ import annotations
 
@@ -10,6 +16,7 @@ import numpy as np
 import pandas as pd
 
 from ..errors import SpecError
+from ..geometry import FLANK_NAMES
 from . import life as lifelib
 
 
@@ -28,26 +35,58 @@ def load_result_set(directory) -> tuple[pd.DataFrame, pd.DataFrame | None, dict]
     return samples, stages, manifest
 
 
-def wear_bands(stages: pd.DataFrame, cycle_limit: float, n: int = 50) -> pd.DataFrame:
-    """Median and 5-95 % band of the maximum wear (over all flanks) against cycles."""
-    cols = [c for c in stages.columns if c.startswith("wear_max_") and c.endswith("_m")]
-    grid = np.linspace(0, cycle_limit, n)
+def wear_curves(stages: pd.DataFrame, grid: np.ndarray) -> np.ndarray:
+    """[samples, grid] largest wear over all flanks against cycles, each sample held at its
+    end state after its life ends (so bands do not drop when fast-wearing samples stop)."""
+    cols = [f"wear_max_{f}_m" for f in FLANK_NAMES if f"wear_max_{f}_m" in stages]
     curves = []
-    for _, g in stages.groupby("sample_id"):
+    for _, g in stages.groupby("sample_id", sort=True):
         g = g.sort_values("cycles")
-        w = g[cols].max(axis=1).to_numpy()
-        c = g["cycles"].to_numpy()
-        curves.append(np.where(grid <= c[-1], np.interp(grid, c, w), np.nan))
-    curves = np.array(curves)
-    with np.errstate(all="ignore"):
-        import warnings
+        curves.append(np.interp(grid, g["cycles"].to_numpy(), g[cols].max(axis=1).to_numpy()))
+    return np.array(curves)
 
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)
-            return pd.DataFrame({"cycles": grid, "p05_m": np.nanpercentile(curves, 5, axis=0),
-                                 "median_m": np.nanmedian(curves, axis=0),
-                                 "p95_m": np.nanpercentile(curves, 95, axis=0),
-                                 "samples_alive": np.sum(~np.isnan(curves), axis=0)})
+
+def wear_bands(stages: pd.DataFrame, cycle_limit: float, n: int = 50) -> pd.DataFrame:
+    """Median and 5-95 % band of the largest wear over all flanks against cycles, over every
+    sample (those whose life ended held at their end state)."""
+    grid = np.linspace(0, cycle_limit, n)
+    c = wear_curves(stages, grid)
+    return pd.DataFrame({"cycles": grid, "p05_m": np.percentile(c, 5, axis=0), "median_m": np.median(c, axis=0),
+                         "p95_m": np.percentile(c, 95, axis=0)})
+
+
+def uncensored_output(ok: pd.DataFrame) -> tuple[str, np.ndarray] | None:
+    """(description, values) of an output every sample has: ln of the largest wear over all
+    flanks at the latest milestone that every sample reached alive."""
+    tags = sorted({c.rsplit("_at_", 1)[1] for c in ok.columns if c.startswith("wear_max_") and "_at_" in c},
+                  key=float)
+    for tag in reversed(tags):
+        cols = [f"wear_max_{f}_m_at_{tag}" for f in FLANK_NAMES if f"wear_max_{f}_m_at_{tag}" in ok]
+        w = ok[cols].max(axis=1).to_numpy(dtype=float)
+        if np.all(np.isfinite(w)) and np.all(w > 0):
+            return f"ln(largest wear depth over all flanks at {float(tag):g} cycles)", np.log(w)
+    return None
+
+
+def sobol_analysis(samples: pd.DataFrame, spec: dict, confidence: float) -> dict:
+    from .sobol import sobol_from_design
+
+    drawn = [k for k, d in spec["inputs"].items() if d["distribution"] not in ("fixed", "grid")]
+    if spec["sampling"] != "saltelli":
+        return {"note": "the campaign was not sampled with sampling = \"saltelli\": no Sobol indices"}
+    if (samples["status"] != "ok").any():
+        return {"note": "diverged samples break the Saltelli design: no Sobol indices"}
+    s = samples.sort_values("sample_id")
+    out = {"inputs": drawn}
+    found = uncensored_output(s)
+    outputs = {} if found is None else {"wear": found}
+    if not s["censored"].any():
+        outputs["life"] = ("ln(life)", np.log(s["life_cycles"].to_numpy(dtype=float)))
+    if not outputs:
+        return {"note": "no output that every sample has uncensored: no Sobol indices"}
+    for key, (desc, y) in outputs.items():
+        out[key] = {"output": desc, **sobol_from_design(y, len(drawn), confidence)}
+    return out
 
 
 def analyze(directory, plots: bool = True) -> dict:
@@ -57,30 +96,28 @@ def analyze(directory, plots: bool = True) -> dict:
     samples, stages, manifest = load_result_set(d)
     spec = manifest["spec_resolved"]
     ok = samples[samples["status"] == "ok"]
-    res = lifelib.life_analysis(ok["life_cycles"], ok["censored"])
-    hours_per_cycle = float((ok["life_hours"] / ok["life_cycles"]).iloc[0]) if len(ok) else np.nan
-    for key in ("B10", "B50"):
-        if key in res:
-            res[f"{key}_hours"] = res[key] * hours_per_cycle
-            res[f"{key}_hours_ci"] = [x * hours_per_cycle for x in res[f"{key}_ci"]]
     inputs = list(spec["inputs"])
+    if len(ok) == 0:
+        raise SpecError("directory", str(d), "every sample diverged: nothing to analyse")
+    res = lifelib.life_analysis(ok["life_cycles"], ok["censored"], design=ok, inputs=inputs)
+    hours_per_cycle = float((ok["life_hours"] / ok["life_cycles"]).iloc[0])
+    res["hours_per_cycle"] = hours_per_cycle
     summary = {"name": manifest["name"], "samples": int(len(samples)), "ok": int(len(ok)),
-               "diverged": int((samples["status"] != "ok").sum()), "life": res,
+               "diverged": int((samples["status"] != "ok").sum()), "cycle_limit": spec["life"]["cycle_limit"],
+               "life": res,
                "failure_modes": {str(k): int(v) for k, v in ok.loc[~ok["censored"], "failure_mode"].value_counts().items()},
-               "sensitivity": lifelib.sensitivity(ok, inputs), "cycle_limit": spec["life"]["cycle_limit"]}
-    bands = wear_bands(stages, spec["life"]["cycle_limit"]) if stages is not None else None
-    figures = []
-    if plots:
-        figures = _plots(d, ok, res, bands)
+               "sensitivity": {"spearman": lifelib.sensitivity(ok, inputs),
+                               "sobol": sobol_analysis(samples, spec, res["confidence"])}}
+    figures = _plots(d, ok, res, stages, spec) if plots else []
     summary["figures"] = [p.name for p in figures]
     with atomic_path(d / "analysis.json") as tmp:
         tmp.write_text(json.dumps(summary, indent=2))
     with atomic_path(d / "analysis.md") as tmp:
-        tmp.write_text(_markdown(summary, bands))
+        tmp.write_text(_markdown(summary))
     return summary
 
 
-def _plots(d: Path, ok, res, bands) -> list[Path]:
+def _plots(d: Path, ok, res, stages, spec) -> list[Path]:
     import matplotlib
 
     matplotlib.use("Agg")
@@ -89,61 +126,119 @@ def _plots(d: Path, ok, res, bands) -> list[Path]:
     from ..io import save_figures
 
     figs = {}
-    life, cens = ok["life_cycles"].to_numpy(), ok["censored"].to_numpy()
-    if "shape" in res:
-        t, s = lifelib.kaplan_meier(life, cens)
-        fig, ax = plt.subplots(figsize=(6, 4), constrained_layout=True)
-        ax.step(t, s, where="post", label="Kaplan-Meier")
-        tt = np.linspace(0, max(life.max(), res["B50"]) * 1.2, 200)
-        ax.plot(tt, np.exp(-(tt / res["scale"]) ** res["shape"]), label=f"Weibull beta={res['shape']:.2f}, eta={res['scale']:.3g}")
-        ax.axvline(res["B10"], ls=":", color="k", label=f"B10 = {res['B10']:.3g}")
-        ax.set(xlabel="life [sun revolutions]", ylabel="reliability", title="reliability")
-        ax.legend(fontsize=8)
-        figs["reliability.png"] = fig
-        fig, ax = plt.subplots(figsize=(6, 4), constrained_layout=True)
-        F = 1 - s
-        m = (F > 0) & (F < 1)
-        ax.plot(np.log(t[m]), np.log(-np.log(1 - F[m])), "o", ms=3, label="Kaplan-Meier")
-        tt = np.linspace(np.log(life.min()), np.log(life.max()), 50)
-        ax.plot(tt, res["shape"] * (tt - np.log(res["scale"])), label="Weibull fit")
-        ax.set(xlabel="ln(life)", ylabel="ln(-ln(1 - F))", title="Weibull plot")
-        ax.legend(fontsize=8)
-        figs["weibull.png"] = fig
-    if bands is not None:
-        fig, ax = plt.subplots(figsize=(6, 4), constrained_layout=True)
-        ax.fill_between(bands["cycles"], bands["p05_m"] * 1e6, bands["p95_m"] * 1e6, alpha=0.3, label="5-95 %")
-        ax.plot(bands["cycles"], bands["median_m"] * 1e6, label="median")
-        ax.set(xlabel="sun revolutions", ylabel="max wear depth [um]", title="wear progression")
-        ax.legend()
-        figs["wear_bands.png"] = fig
+    life, cens = ok["life_cycles"].to_numpy(dtype=float), ok["censored"].to_numpy(dtype=bool)
+    km = lifelib.kaplan_meier(life, cens, res["confidence"])
+    fits = lifelib.fit_candidates(life, cens) if res["failures"] >= 2 else []
+    t_max = float(life.max())
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
+    ax.step(np.r_[0, km.times], np.r_[1, km.reliability], where="post", color="k", label="Kaplan-Meier")
+    ax.fill_between(np.r_[0, km.times], np.r_[1, km.low], np.r_[1, km.high], step="post", color="k", alpha=0.15,
+                    label=f"{int(res['confidence'] * 100)} % band")
+    tt = np.linspace(1e-6 * t_max, 1.05 * t_max, 300)
+    for i, f in enumerate(fits):
+        ax.plot(tt, f.reliability(tt), lw=1.6 if i == 0 else 0.9, ls="-" if i == 0 else "--",
+                label=f"{f.family.name} (AIC {f.aic:.1f}){' - chosen' if i == 0 else ''}")
+    ax.axhline(0.9, color="0.6", lw=0.6, ls=":")
+    ax.axvline(res["horizon"], color="0.6", lw=0.6, ls=":", label="horizon")
+    ax.set(xlabel="life [sun revolutions]", ylabel="reliability", title="reliability", ylim=(-0.02, 1.02))
+    ax.legend(fontsize=7)
+    figs["reliability.png"] = fig
+    fig, ax = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
+    F = 1 - km.reliability
+    m = (F > 0) & (F < 1)
+    ax.plot(np.log(km.times[m]), np.log(-np.log(1 - F[m])), "o", ms=2.5, color="k", label="Kaplan-Meier")
+    tt = np.exp(np.linspace(np.log(life.min()) - 0.3, np.log(t_max) + 0.2, 200))
+    for i, f in enumerate(fits):
+        R = f.reliability(tt)
+        ok_ = (R > 0) & (R < 1)
+        ax.plot(np.log(tt[ok_]), np.log(-np.log(R[ok_])), lw=1.4 if i == 0 else 0.9, ls="-" if i == 0 else "--",
+                label=f.family.name)
+    ax.set(xlabel="ln(life)", ylabel="ln(-ln(reliability))", title="Weibull probability plot: every candidate")
+    ax.legend(fontsize=7)
+    figs["probability.png"] = fig
+    if stages is not None and len(stages):
+        limit = spec["life"]["cycle_limit"]
+        grid = np.linspace(0, limit, 80)
+        curves = wear_curves(stages[stages["sample_id"].isin(ok["sample_id"])], grid)
+        fig, ax = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
+        step = max(1, len(curves) // 400)  # at most ~400 lines drawn
+        for c in curves[::step]:
+            ax.plot(grid, c * 1e6, color="C0", lw=0.3, alpha=0.3)
+        ax.plot(grid, np.median(curves, 0) * 1e6, color="k", lw=1.5, label="median (ended samples held)")
+        ax.plot(grid, np.percentile(curves, 5, 0) * 1e6, color="k", lw=0.8, ls="--", label="5 % and 95 %")
+        ax.plot(grid, np.percentile(curves, 95, 0) * 1e6, color="k", lw=0.8, ls="--")
+        for key in ("wear_limit_m", "wear_limit_sun_m", "wear_limit_planet_m", "wear_limit_ring_m"):
+            if spec["life"].get(key):
+                ax.axhline(spec["life"][key] * 1e6, color="C3", lw=1, label=key.replace("_m", "") + " (limit)")
+        ax.set(xlabel="sun revolutions", ylabel="largest wear depth [um]", title="wear of every sample")
+        ax.legend(fontsize=7)
+        figs["wear.png"] = fig
     return save_figures(figs, d)
 
 
-def _markdown(s: dict, bands) -> str:
-    L = [f"# Life analysis: {s['name']}\n",
-         f"{s['samples']} samples, {s['ok']} ok, {s['diverged']} diverged; cycle limit {s['cycle_limit']:.3g} sun revolutions.\n"]
+def _num(x, unit_scale: float = 1.0) -> str:
+    return "-" if x is None or not np.isfinite(x) else f"{x * unit_scale:.4g}"
+
+
+def _b_row(name: str, b: dict, hpc: float, horizon: float) -> str:
+    if b.get("censored_by_horizon"):
+        return f"| {name} | > {horizon:.4g} (horizon) | - | > {horizon * hpc:.4g} |"
+    lo, hi = b["ci"]
+    hi_s = "> horizon" if hi is None else _num(hi)
+    return f"| {name} | {_num(b['estimate'])} | {_num(lo)} - {hi_s} | {_num(b['estimate'], hpc)} |"
+
+
+def _markdown(s: dict) -> str:
     r = s["life"]
-    L.append(f"Failures {r['failures']}, censored {r['censored']}.")
-    if "shape" in r:
-        c = int(r["confidence"] * 100)
-        L.append("\n| quantity | estimate | " + f"{c} % interval (bootstrap) |\n|---|---|---|")
-        L.append(f"| Weibull shape beta | {r['shape']:.3f} | {r['shape_ci'][0]:.3f} - {r['shape_ci'][1]:.3f} |")
-        L.append(f"| Weibull scale eta [rev] | {r['scale']:.4g} | {r['scale_ci'][0]:.4g} - {r['scale_ci'][1]:.4g} |")
-        L.append(f"| B10 [rev] | {r['B10']:.4g} | {r['B10_ci'][0]:.4g} - {r['B10_ci'][1]:.4g} |")
-        L.append(f"| B50 [rev] | {r['B50']:.4g} | {r['B50_ci'][0]:.4g} - {r['B50_ci'][1]:.4g} |")
-        L.append(f"| B10 [h] | {r['B10_hours']:.4g} | {r['B10_hours_ci'][0]:.4g} - {r['B10_hours_ci'][1]:.4g} |")
-    else:
-        L.append(f"\n{r.get('error', '')}")
+    c = int(r["confidence"] * 100)
+    hpc = r["hours_per_cycle"]
+    L = [f"# Life analysis: {s['name']}\n",
+         f"{s['samples']} samples, {s['ok']} ok, {s['diverged']} diverged; horizon (cycle limit) "
+         f"{s['cycle_limit']:.4g} sun revolutions. Failures {r['failures']}, censored {r['censored']}.\n"]
+    if r["warnings"]:
+        L.append("## Warnings\n")
+        L += [f"- **{w}**" for w in r["warnings"]]
+        L.append("")
+    L.append(f"## Kaplan-Meier (distribution-free)\n\n| B-life | sun revolutions | {c} % interval | hours |\n|---|---|---|---|")
+    for k, b in r["kaplan_meier"].items():
+        L.append(_b_row(k, b, hpc, r["horizon"]))
+    if r["candidates"]:
+        L.append(f"\n## Parametric candidates (censored maximum likelihood)\n\n| family | parameters | ln L | AIC | "
+                 f"delta AIC | B10 [rev] | {c} % interval |\n|---|---|---|---|---|---|---|")
+        for cand in r["candidates"]:
+            p = ", ".join(f"{k} {v:.4g}" for k, v in cand["params"].items())
+            b = cand["B10"]
+            L.append(f"| {cand['family']} | {p} | {cand['loglik']:.2f} | {cand['aic']:.2f} | {cand['delta_aic']:.2f} | "
+                     f"{_num(b['estimate'])} | {_num(b['ci'][0])} - {_num(b['ci'][1])} |")
+        ch = r["candidates"][0]
+        L.append(f"\nChosen by AIC: **{ch['family']}**.\n\n| B-life | sun revolutions | {c} % interval (Wald, log scale) "
+                 "| hours |\n|---|---|---|---|")
+        for k in lifelib.B_FRACTIONS:
+            L.append(_b_row(k, ch[k], hpc, r["horizon"]))
     if s["failure_modes"]:
         L.append("\nFailure modes: " + ", ".join(f"{k} {v}" for k, v in s["failure_modes"].items()) + ".")
-    if s["sensitivity"]:
-        L.append("\n| input | Spearman rho with life | p |\n|---|---|---|")
-        for k, v in s["sensitivity"].items():
+    sob = s["sensitivity"]["sobol"]
+    L.append("\n## Sensitivity\n")
+    if "note" in sob:
+        L.append(f"Sobol indices: {sob['note']}.")
+    for key in ("wear", "life"):
+        if key in sob:
+            o = sob[key]
+            L.append(f"Sobol indices of {o['output']} (Saltelli design, n = {o['n']}, {c} % bootstrap intervals):\n")
+            L.append("| input | first order | interval | total order | interval |\n|---|---|---|---|---|")
+            for i, name in enumerate(sob["inputs"]):
+                L.append(f"| {name} | {o['first_order'][i]:.3f} | {o['first_order_ci'][i][0]:.3f} - "
+                         f"{o['first_order_ci'][i][1]:.3f} | {o['total_order'][i]:.3f} | {o['total_order_ci'][i][0]:.3f} - "
+                         f"{o['total_order_ci'][i][1]:.3f} |")
+            L.append("")
+    sp = s["sensitivity"]["spearman"]
+    if sp:
+        L.append("| input | Spearman rho with life (biased toward 0 by censoring) | p |\n|---|---|---|")
+        for k, v in sp.items():
             L.append(f"| {k} | {v['spearman']:+.3f} | {v['p_value']:.2g} |")
-    if bands is not None and (bands["samples_alive"] > 0).any():
-        last = bands[bands["samples_alive"] > 0].iloc[-1]
-        L.append(f"\nWear progression (maximum over flanks, samples still running): median "
-                 f"{last['median_m'] * 1e6:.2f} um at {last['cycles']:.3g} revolutions ({int(last['samples_alive'])} samples).")
+    L.append("\nRead first the Kaplan-Meier B-lives: they assume no distribution. A parametric B-life is worth more "
+             "only where its candidate follows the Kaplan-Meier curve (reliability.png, probability.png) and no "
+             "warning above says otherwise; a B-life beyond the horizon is not known from this campaign.")
     if s["figures"]:
         L.append("\nFigures: " + ", ".join(f"`{f}`" for f in s["figures"]) + ".")
     return "\n".join(L) + "\n"

@@ -11,13 +11,18 @@ import pandas as pd
 from scipy import stats
 from scipy.stats import qmc
 
-from .spec import CampaignSpec
+from .spec import CampaignSpec, drawn_inputs
 
 
 def unit_samples(method: str, n: int, dims: int, seed: int) -> np.ndarray:
-    """[n, dims] points in [0, 1): plain random, Latin hypercube or scrambled Sobol."""
+    """[n, dims] points in [0, 1): plain random, Latin hypercube, scrambled Sobol, or the
+    Saltelli pick-freeze design of :mod:`taichi_wear.campaign.sobol`."""
     if dims == 0:
         return np.zeros((n, 0))
+    if method == "saltelli":
+        from .sobol import saltelli_unit
+
+        return saltelli_unit(n, dims, seed)
     if method == "random":
         return np.random.default_rng(seed).random((n, dims))
     if method == "lhs":
@@ -29,6 +34,8 @@ def unit_samples(method: str, n: int, dims: int, seed: int) -> np.ndarray:
 
 def transform(dist, u: np.ndarray) -> np.ndarray:
     """Map uniform u to the distribution by its quantile function."""
+    if dist.distribution == "fit":
+        dist = dist.fitted()
     kind = dist.distribution
     if kind == "uniform":
         return dist.low + u * (dist.high - dist.low)
@@ -48,7 +55,7 @@ def transform(dist, u: np.ndarray) -> np.ndarray:
 def build_design(spec: CampaignSpec) -> pd.DataFrame:
     """``sample_id`` and one column per sampled input, ``spec.samples`` rows."""
     n = spec.samples
-    drawn = [k for k, d in spec.inputs.items() if d.distribution not in ("fixed", "grid")]
+    drawn = drawn_inputs(spec)
     grid = [k for k, d in spec.inputs.items() if d.distribution == "grid"]
     u = unit_samples(spec.sampling, n, len(drawn), spec.seed)
     out = {"sample_id": np.arange(n, dtype=np.int64)}

@@ -285,6 +285,11 @@ def prepare(spec: CampaignSpec, spec_text: str, out_root, resume: bool, overwrit
     return rs, res
 
 
+def fitted_inputs(spec: CampaignSpec) -> dict:
+    """The distributions that ``distribution = "fit"`` inputs were fitted to, as parameters."""
+    return {k: d.fitted().model_dump() for k, d in spec.inputs.items() if d.distribution == "fit"}
+
+
 def finish(rs: ResultSet, res: dict, spec_text: str, arch: str, shard_info: list, wall_s: float) -> dict:
     """Combine the shard sample files into samples.parquet, then write the manifest."""
     from ..io import atomic_path, write_parquet
@@ -296,7 +301,8 @@ def finish(rs: ResultSet, res: dict, spec_text: str, arch: str, shard_info: list
     manifest = {"name": res["name"], "status": "complete", "spec_given": spec_text, "spec_resolved": res,
                 "spec_hash": spec_hash(res), "versions": versions(), "seed": res["seed"], "arch": arch,
                 "samples": res["samples"], "wall_s": wall_s, "shards": shard_info,
-                "failed": int((~samples["censored"]).sum()), "diverged": int((samples["status"] != "ok").sum())}
+                "failed": int((~samples["censored"]).sum()), "diverged": int((samples["status"] != "ok").sum()),
+                "fitted_inputs": fitted_inputs(parse_spec(res))}
     with atomic_path(rs.dir / "manifest.json") as tmp:
         tmp.write_text(json.dumps(manifest, indent=2))
     return manifest

@@ -11,6 +11,8 @@ from __future__ import annotations
 
 import re
 import tomllib
+
+import numpy as np
 from pathlib import Path
 from typing import Annotated, Literal, Optional, Union
 
@@ -86,6 +88,28 @@ class Empirical(_Strict):
     values: Annotated[list[float], Field(min_length=1)]
 
 
+class FitToData(_Strict):
+    """A distribution fitted by maximum likelihood to measured values (``scipy.stats``):
+    lognormal (median, sigma of the log) or normal; the fit is recorded in the manifest."""
+
+    distribution: Literal["fit"]
+    family: Literal["lognormal", "normal"] = "lognormal"
+    data: Annotated[list[float], Field(min_length=3)]
+    source: str = ""
+
+    def fitted(self) -> "LogNormal | Normal":
+        from scipy import stats
+
+        x = np.asarray(self.data, dtype=float)
+        if self.family == "lognormal":
+            if np.any(x <= 0):
+                raise ValueError("lognormal data must be positive")
+            sigma, _, median = stats.lognorm.fit(x, floc=0)
+            return LogNormal(distribution="lognormal", median=float(median), sigma=float(sigma))
+        mean, std = stats.norm.fit(x)
+        return Normal(distribution="normal", mean=float(mean), std=float(std))
+
+
 class Grid(_Strict):
     """Levels of a full-factorial design; samples cycle through the grid cells."""
 
@@ -93,7 +117,7 @@ class Grid(_Strict):
     values: Annotated[list[float], Field(min_length=1)]
 
 
-Distribution = Annotated[Union[Fixed, Uniform, Normal, TruncatedNormal, LogNormal, Empirical, Grid],
+Distribution = Annotated[Union[Fixed, Uniform, Normal, TruncatedNormal, LogNormal, Empirical, FitToData, Grid],
                          Field(discriminator="distribution")]
 
 
@@ -150,7 +174,7 @@ class CampaignSpec(_Strict):
     description: str = ""
     samples: L.SAMPLES.int_type
     seed: L.SEED.int_type
-    sampling: Literal["random", "lhs", "sobol"] = "lhs"
+    sampling: Literal["random", "lhs", "sobol", "saltelli"] = "lhs"
     gearset: GearsetRef = GearsetRef()
     inputs: dict[str, Distribution] = {}
     life: Life
@@ -161,7 +185,7 @@ class CampaignSpec(_Strict):
 
 def _first_error(err: ValidationError) -> SpecError:
     e = err.errors()[0]
-    tags = {"fixed", "uniform", "normal", "truncated_normal", "lognormal", "empirical", "grid"}
+    tags = {"fixed", "uniform", "normal", "truncated_normal", "lognormal", "empirical", "fit", "grid"}
     loc = ".".join(str(p) for p in e["loc"] if str(p) not in tags) or "spec"
     if e["type"] == "extra_forbidden":
         return SpecError(loc, e.get("input"), "unknown key")
@@ -192,14 +216,38 @@ def parse_spec(data: dict) -> CampaignSpec:
                         f"RK4 would be unstable: the highest natural frequency needs at least {need} steps per mesh period")
     for key, dist in spec.inputs.items():
         rng = SAMPLED_KEYS[key]
+        if dist.distribution == "fit":
+            try:
+                dist = dist.fitted()
+            except ValueError as exc:
+                raise SpecError(f"inputs.{key}.data", spec.inputs[key].data, str(exc)) from None
+            for v in spec.inputs[key].data:
+                rng.check(f"inputs.{key}.data", v)
         vals = [getattr(dist, f) for f in ("value", "low", "high", "mean", "median") if hasattr(dist, f)]
         vals += list(getattr(dist, "values", []))
         for v in vals:
             rng.check(f"inputs.{key}", v)
         if key == "sun_only" and not all(v in (0.0, 1.0) for v in vals):
             raise SpecError("inputs.sun_only", vals, "levels must be 0 or 1")
+    if spec.sampling == "saltelli":
+        from .sobol import base_size, valid_sizes
+
+        d = len(drawn_inputs(spec))
+        if any(dd.distribution == "grid" for dd in spec.inputs.values()):
+            raise SpecError("sampling", "saltelli", "a Saltelli design has no grid inputs")
+        if d == 0:
+            raise SpecError("sampling", "saltelli", "needs at least one sampled input")
+        if base_size(spec.samples, d) is None:
+            lo, hi = valid_sizes(d, spec.samples)
+            raise SpecError("samples", spec.samples, f"a Saltelli design over {d} inputs needs n ({d} + 2) samples "
+                            f"with n a power of two, e.g. {lo} or {hi}")
     check_drawn_values(spec)
     return spec
+
+
+def drawn_inputs(spec: CampaignSpec) -> list[str]:
+    """The inputs drawn from a distribution (one design column each), in spec order."""
+    return [k for k, d in spec.inputs.items() if d.distribution not in ("fixed", "grid")]
 
 
 def check_drawn_values(spec: CampaignSpec) -> None:
