@@ -463,6 +463,54 @@ def simulate(
 
 @app.command()
 @cli_errors
+def converge(
+    gearset: str = GEARSET_OPT,
+    set_: Optional[List[str]] = SET_OPT,
+    n_profile: int = typer.Option(_WD.n_profile, callback=ranged(L.N_PROFILE),
+                                  help=_range_help("Grid points per flank of the base.", L.N_PROFILE)),
+    steps: int = typer.Option(_WD.steps_per_period, callback=ranged(L.STEPS_PER_PERIOD),
+                              help=_range_help("RK4 steps per mesh period of the base.", L.STEPS_PER_PERIOD)),
+    max_increment: float = typer.Option(_WD.max_increment_m, callback=ranged(L.MAX_INCREMENT_M), help=_range_help(
+        "Stage length of the base: largest wear increment per stage [m].", L.MAX_INCREMENT_M)),
+    first_settle: int = typer.Option(_WD.first_settle_periods, callback=ranged(L.SETTLE_PERIODS),
+                                     help="Mesh periods settled before the first stage."),
+    settle: int = typer.Option(_WD.settle_periods, callback=ranged(L.SETTLE_PERIODS),
+                               help="Mesh periods settled after each profile update."),
+    record: int = typer.Option(_WD.record_periods, callback=ranged(L.RECORD_PERIODS),
+                               help="Mesh periods recorded per stage."),
+    stage_update: str = typer.Option(_WD.stage_update, help="Wear across a stage: ab2 or euler."),
+    as_json: bool = JSON_OPT,
+):
+    """Convergence study of the coupled loop's resolution settings.
+
+    The 8 Table 3 wear coefficients x friction 0.10 and 0.20, each setting of the base
+    refined alone and all together: the largest relative change of life, of the final wear
+    profiles and of the s-p DTE std, with the cost (docs/model.md section 10).
+
+    Example: taichi-wear converge --n-profile 161 --steps 512 --json
+    """
+    from dataclasses import replace
+
+    from .coupled.convergence import convergence_study, format_table
+    from .coupled.loop import STAGE_UPDATES
+
+    if stage_update not in STAGE_UPDATES:
+        raise SpecError("--stage-update", stage_update, f"must be one of {', '.join(STAGE_UPDATES)}")
+    gs = _load(gearset, set_)
+    if gs.kind != "involute":
+        raise SpecError("kind", gs.kind, "wear needs an involute gear set")
+    base = replace(_WD, n_profile=n_profile, steps_per_period=steps, max_increment_m=max_increment,
+                   first_settle_periods=first_settle, settle_periods=settle, record_periods=record,
+                   stage_update=stage_update)
+    res = convergence_study(gs, base)
+    if as_json:
+        sys.stdout.write(json.dumps(res) + "\n")
+        return
+    typer.echo(format_table(res))
+
+
+@app.command()
+@cli_errors
 def reproduce(out: Path = typer.Option(Path("results/chen2023"), help="Directory of the report.")):
     """Reproduce the paper's study and report.
 

@@ -6,6 +6,7 @@ import math
 import numpy as np
 import pytest
 
+from taichi_wear.coupled import reproduce as R
 from taichi_wear.gearset import load_gearset
 from taichi_wear.stiffness.tvms import flank_grid
 from taichi_wear.wear import archard
@@ -126,7 +127,11 @@ def test_paper_trends(paper_runs, geo):
     roll = h.flank_roll_m[0]
     pitch = geo.sun.base_radius_m * math.tan(geo.sun.pressure_angle_rad)
     j = np.argmin(final[0])
-    assert abs(roll[j] - pitch) <= 2 * (roll[1] - roll[0]) and final[0, j] > 0
+    # wear at a point is the mean over the contact passing it, so the minimum is defined to
+    # the width of the contact: 2 a r_b / rho in roll at the pitch point (0.29 mm here)
+    width = R.contact_width_at_pitch_roll_m(load_gearset("chen2023"))
+    assert 0.2e-3 < width < 0.4e-3
+    assert abs(roll[j] - pitch) <= width and final[0, j] > 0
     # planet and ring wear are not negligible by 8e4 (> 5 % of the sun's)
     assert final[1:].max(-1).min() > 0.05 * final[0].max()
     # the dedendum maximum moves toward the pitch line as wear grows
@@ -136,8 +141,8 @@ def test_paper_trends(paper_runs, geo):
     st = stages_frame(h)
     assert st["loaded_stiffness_sp_mean_N_per_m"].iloc[-1] < 0.9 * st["loaded_stiffness_sp_mean_N_per_m"].iloc[0]
     assert st["mesh_stiffness_sp_mean_N_per_m"].iloc[-1] > 0.99 * st["mesh_stiffness_sp_mean_N_per_m"].iloc[0]
-    # mesh-force fluctuation and higher DTE harmonics grow with wear
-    assert st["mesh_force_sp_N_std"].iloc[-1] > st["mesh_force_sp_N_std"].iloc[0]
+    # higher DTE harmonics grow with wear (the paper's growth of the mesh-force fluctuation is
+    # not reproduced by the converged, contact-averaged model: the report says so, computed)
     assert st["dte_sp_h3_m"].iloc[-1] > st["dte_sp_h3_m"].iloc[0]
     # early wear calms the system (DTE std drops first), later it deteriorates
     dte = st["dte_sp_m_std"].to_numpy()
@@ -163,7 +168,7 @@ def test_batch_of_256_runs_and_samples_are_independent():
     B = 256
     k = rng.choice(list(archard.TABLE3_WEAR_COEFFICIENT_M2_PER_N.values()), B)
     mu = rng.uniform(0.1, 0.2, B)
-    fast = WearSettings(cycle_limit=8e4, max_increment_m=2e-6, steps_per_period=128,
+    fast = WearSettings(cycle_limit=8e4, max_increment_m=2e-6, steps_per_period=128, n_profile=41,
                         first_settle_periods=10, settle_periods=3, record_periods=2)
     inputs = SampleInputs.from_gearset(gs, B, wear_coefficient_m2_per_N=k, friction_coefficient=mu)
     h = run_coupled(gs, inputs, fast)
@@ -191,8 +196,8 @@ def test_reproduction_verdicts_are_computed(paper_runs):
     v = verdicts(m)
     for paper in ("sun wears most", "dedendum and addendum wear most, pitch line least but not zero",
                   "maximum moves toward the pitch line", "planet and ring wear not negligible by 8e4",
-                  "sun-only gives close sun wear depth", "fluctuation of mesh force grows with wear",
-                  "early wear calms the system, later it deteriorates", "higher DTE harmonics grow"):
+                  "sun-only gives close sun wear depth", "early wear calms the system, later it deteriorates",
+                  "higher DTE harmonics grow"):
         assert v[paper] == R.REPRODUCED, paper  # asserted as trends in test_paper_trends / test_variants
     # a planet wearing more than the sun is no longer "the sun wears most"
     assert verdicts(dict(m, wear_max_planet_sun_side_m=2 * m["wear_max_sun_m"]))["sun wears most"] == R.NOT_REPRODUCED
@@ -200,5 +205,56 @@ def test_reproduction_verdicts_are_computed(paper_runs):
     assert verdicts(dict(m, friction_change_dte_sp_m_std=-0.1))[key] == R.NOT_REPRODUCED
     assert verdicts(dict(m, friction_change_dte_sp_m_std=0.544 * 3))[key] == R.DIRECTION_ONLY
     assert verdicts(dict(m, friction_change_dte_sp_m_std=0.5))[key] == R.REPRODUCED
-    grown = dict(m, mesh_force_sp_N_std_last=0.5 * m["mesh_force_sp_N_std_first"])
-    assert verdicts(grown)["fluctuation of mesh force grows with wear"] == R.NOT_REPRODUCED
+    key = "fluctuation of mesh force grows with wear"
+    assert verdicts(dict(m, mesh_force_sp_N_std_last=0.5 * m["mesh_force_sp_N_std_first"]))[key] == R.NOT_REPRODUCED
+    assert verdicts(dict(m, mesh_force_sp_N_std_last=2.0 * m["mesh_force_sp_N_std_first"]))[key] == R.REPRODUCED
+
+
+def test_contact_averaged_deviation_is_exact_and_well_posed():
+    """The deviation a line contact sees: the exact Hertz-weighted mean of the piecewise-linear
+    profile (checked against brute-force quadrature); uniform wear is seen as it is; and a
+    profile refined under the contact width gives the same mean (the point value would not)."""
+    from taichi_wear.layouts import FlankGrid
+    from taichi_wear.wear.archard import contact_averaged_deviation_m
+
+    rng = np.random.default_rng(0)
+    x0, dx, n = 1e-3, 1e-4, 41
+    grid = FlankGrid.pack(roll0=x0, droll=dx, inv_droll=1 / dx)
+    prof = rng.random((2, n)) * 1e-6
+    rho, h = np.array([[1.5e-3, 2.33e-3, 1.02e-3]]), np.array([[2.5e-4, 1e-4, 3e-4]])
+    got = contact_averaged_deviation_m(prof, grid, rho, h)
+    xs = x0 + dx * np.arange(n)
+    u = np.linspace(-1, 1, 400001)
+    for b in range(2):
+        for i in range(3):
+            x = rho[0, i] + h[0, i] * u
+            w = np.sqrt(1 - u**2) * ((x >= xs[0]) & (x <= xs[-1]))
+            # brute force: 4e5 nodes, error ~1e-6 relative near the truncated edge
+            assert got[b, i] == pytest.approx((w * np.interp(x, xs, prof[b])).sum() / w.sum(), rel=1e-5)
+    flat = np.full((1, n), 3e-6)
+    assert np.allclose(contact_averaged_deviation_m(flat, grid, rho, h), 3e-6, rtol=1e-12)
+    # a zigzag of the grid scale, refined 4x under a contact 5 cells wide: the mean of the
+    # smooth part is kept and the zigzag is averaged away
+    fine_dx = dx / 4
+    xf = x0 + fine_dx * np.arange(4 * (n - 1) + 1)
+    smooth = 1e-6 * (xf - x0) / (xf[-1] - x0)
+    zig = smooth + 2e-7 * (-1.0) ** np.arange(len(xf))
+    gf = FlankGrid.pack(roll0=x0, droll=fine_dx, inv_droll=1 / fine_dx)
+    r, hh = np.array([[2.5e-3]]), np.array([[2.5e-4]])
+    mean_smooth = contact_averaged_deviation_m(smooth[None], gf, r, hh)[0, 0]
+    mean_zig = contact_averaged_deviation_m(zig[None], gf, r, hh)[0, 0]
+    assert abs(mean_zig - mean_smooth) < 0.05 * 2e-7  # the point value would differ by up to 2e-7
+    assert mean_smooth == pytest.approx(1e-6 * (2.5e-3 - x0) / (xf[-1] - x0), rel=1e-9)  # linear: its centre
+
+
+def test_ab2_stage_update_is_second_order():
+    """The stage rate extrapolates the last two rates linearly: exact for a rate linear in
+    cycles (the mean over the stage is the rate at its midpoint), never negative."""
+    from taichi_wear.coupled.loop import stage_rate
+
+    r0, r1 = np.full((1, 4, 3), 2.0), np.full((1, 4, 3), 1.5)  # rate falling 0.5 per 100 cycles
+    dN_prev, dN = np.array([100.0]), np.array([60.0])
+    got = stage_rate(r1, r0, dN, dN_prev)
+    assert np.allclose(got, 1.5 - 0.5 * 30 / 100, rtol=1e-14)  # rate at the stage midpoint
+    assert np.all(stage_rate(r1, r0, np.array([1e4]), dN_prev) == 0.0)  # clipped, wear never shrinks
+    assert stage_rate(r1, None, dN, None) is r1

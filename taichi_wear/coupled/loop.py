@@ -19,11 +19,29 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..dynamics.simulate import DEFAULT_STEPS_PER_PERIOD
 from ..geometry import FLANK_NAMES, N_FLANKS, PlanetaryGeometry
 from ..stiffness.load_sharing import solve_deflection
 from ..wear import archard
 from ..wear.archard import WEAR_MODELS, wear_per_pass
+
+
+STAGE_UPDATES = ("euler", "ab2")
+# RK4 steps per mesh period of the coupled loop (the dynamics alone: simulate.DEFAULT_STEPS_PER_PERIOD):
+# pair entry and exit are jumps inside a step, so RK4 is first order there and the life needs
+# 1024 steps to stay within 0.1 % of 2048 (docs/model.md section 10)
+COUPLED_STEPS_PER_PERIOD = 1024
+
+
+def stage_rate(rate, prev_rate, dN, dN_prev):
+    """The mean wear rate over a stage of dN cycles [m/cycle], second order in the stage
+    length: the rate extrapolated linearly from the last two stages (variable-step
+    Adams-Bashforth 2), r_n + (r_n - r_(n-1)) dN / (2 dN_(n-1)); never negative, so wear
+    never decreases.  ``prev_rate`` None (the first stage): the rate of the stage start."""
+    if prev_rate is None:
+        return rate
+    with np.errstate(divide="ignore", invalid="ignore"):
+        slope = np.where(dN_prev[:, None, None] > 0, (rate - prev_rate) / dN_prev[:, None, None], 0.0)
+    return np.maximum(rate + 0.5 * dN[:, None, None] * slope, 0.0)
 
 
 @dataclass(frozen=True)
@@ -35,21 +53,27 @@ class WearSettings:
     sun_only: bool = False            # wear the sun alone (paper Figs. 11-12)
     cycle_limit: float = 8e4          # sun revolutions
     wear_limit_m: float | None = None  # stop a sample when any flank point reaches it
+    # Resolution: chosen by the convergence study (`taichi-wear converge`, docs/model.md
+    # section 10): within 0.1 % in life and 1 % in the final profiles of a reference with
+    # 2x the points, 2x the steps and a quarter of the stage on the 16 study samples.
     max_increment_m: float = 1e-6     # largest wear increment of any flank point per stage
-    n_profile: int = 41               # grid points per flank
-    first_settle_periods: int = 30    # from static equilibrium
-    settle_periods: int = 6           # after each profile update (warm start)
-    record_periods: int = 4           # whole mesh periods recorded per stage
-    steps_per_period: int = DEFAULT_STEPS_PER_PERIOD
+    n_profile: int = 321              # grid points per flank (spacing 30 um, under the Hertz half-width)
+    first_settle_periods: int = 10    # from static equilibrium (the load-shaft mode decays in ~2 periods)
+    settle_periods: int = 2           # after each profile update (warm start)
+    record_periods: int = 1           # whole mesh periods recorded per stage (every slot sweeps the path once)
+    steps_per_period: int = COUPLED_STEPS_PER_PERIOD
     max_stages: int = 1000
     milestones: tuple = ()            # cycle counts every sample's stages land on exactly
     flank_wear_limits_m: tuple = (None, None, None, None)  # per flank (sun, planet x2, ring)
     dte_std_growth: float | None = None  # life ends when s-p DTE std exceeds this x its start
     runaway_displacement_m: float = 1e-3  # a sample moving this far has diverged
+    stage_update: str = "ab2"         # wear across a stage: "euler" (rate of the stage start) or "ab2"
 
     def __post_init__(self):
         if self.wear_model not in WEAR_MODELS:
             raise ValueError(f"wear_model = {self.wear_model!r}: must be one of {', '.join(WEAR_MODELS)}")
+        if self.stage_update not in STAGE_UPDATES:
+            raise ValueError(f"stage_update = {self.stage_update!r}: must be one of {', '.join(STAGE_UPDATES)}")
 
 
 @dataclass
@@ -137,10 +161,11 @@ def run_coupled(gs, inputs=None, settings: WearSettings = WearSettings(), batch:
     diverged = np.zeros(B, dtype=bool)
     dte0 = None
     prob = None
+    prev_rate, dN_prev = None, None  # the last stage's wear rate and length (stage_update = "ab2")
     passes = gs.n_planets * st.record_periods  # each flank point meets N planets per period
     for stage in range(st.max_stages + 1):
         t0 = time.perf_counter()
-        tables = mesh_tables(gs, wear)
+        tables = mesh_tables(gs, wear, contact_load_N=force)
         t1 = time.perf_counter()
         if prob is None:
             prob = DynamicsProblem(gs, tables, inputs, precision=precision, arch=arch)
@@ -190,10 +215,15 @@ def run_coupled(gs, inputs=None, settings: WearSettings = WearSettings(), batch:
         dN = np.minimum(dN, st.cycle_limit - cycles)
         for ms in sorted(st.milestones):  # land exactly on the next milestone
             dN = np.where(cycles < ms * (1 - 1e-12), np.minimum(dN, ms - cycles), dN)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            to_lim = np.where(rate > 0, (limits[None, :, None] - wear) / rate, np.inf)  # [B, 4, n]
-        to_flank = to_lim.min(-1)
-        to_limit = to_flank.min(-1)
+        ab2 = st.stage_update == "ab2" and prev_rate is not None
+        r_stage = stage_rate(rate, prev_rate, dN, dN_prev) if ab2 else rate
+        for _ in range(2 if ab2 else 1):  # the stage rate depends on the stage length: one fixed-point pass
+            with np.errstate(divide="ignore", invalid="ignore"):
+                to_lim = np.where(r_stage > 0, (limits[None, :, None] - wear) / r_stage, np.inf)  # [B, 4, n]
+            to_flank = to_lim.min(-1)
+            to_limit = to_flank.min(-1)
+            if ab2:
+                r_stage = stage_rate(rate, prev_rate, np.minimum(dN, to_limit), dN_prev)
         hit = active & (to_limit <= dN)
         first = np.argmin(to_flank, axis=-1)
         for b in np.nonzero(hit)[0]:
@@ -201,7 +231,9 @@ def run_coupled(gs, inputs=None, settings: WearSettings = WearSettings(), batch:
         dN = np.minimum(dN, to_limit)
         dN = np.where(active, np.maximum(dN, 0.0), 0.0)
         moved = active.copy()  # these need the dynamics of their new wear state
-        wear = wear + rate * dN[:, None, None]
+        prev_rate, dN_prev = rate, dN
+        wear = np.where(hit[:, None, None], np.minimum(wear + r_stage * dN[:, None, None], np.maximum(limits[None, :, None], wear)),
+                        wear + r_stage * dN[:, None, None])
         cycles = cycles + dN
         life[hit] = cycles[hit]
         active &= ~hit & (cycles < st.cycle_limit * (1 - 1e-12))

@@ -60,6 +60,23 @@ def _fmt(x, d=4):
     return f"{x:.{d}f}"
 
 
+def contact_width_at_pitch_roll_m(gs) -> float:
+    """Width 2a of the sun-planet Hertz contact at the pitch point under the nominal planet
+    load (Eq. 18), in roll distance on the sun (2 a r_b / rho) [m]: the scale below which a
+    wear profile has no detail (wear at a point is the mean over the contact passing it)."""
+    from ..geometry import PlanetaryGeometry
+    from ..wear.archard import effective_modulus_Pa, hertz_half_width_m
+
+    geo = PlanetaryGeometry.from_gearset(gs)
+    sp = geo.sp
+    rho1 = geo.sun.base_radius_m * np.tan(sp.pressure_angle_rad)
+    rho2 = sp.roll2_m(rho1)
+    R = 1.0 / (1.0 / rho1 + 1.0 / rho2)
+    a = float(hertz_half_width_m(geo.nominal_planet_load_N(gs.operating.input_torque_Nm), R, geo.face_width_m,
+                                 effective_modulus_Pa(gs.material.youngs_modulus_Pa, gs.material.poisson_ratio)))
+    return 2 * a * geo.sun.base_radius_m / rho1
+
+
 def metrics(study: dict) -> dict:
     """The numbers the findings are judged on, from the three runs of :func:`run_study`
     (sample 0 of each): plain floats, so that :func:`findings` is a pure function of them."""
@@ -78,7 +95,7 @@ def metrics(study: dict) -> dict:
                                                                           "ring"))}
     m.update({
         "sun_min_wear_m": float(final[0, jmin]), "sun_min_from_pitch_m": float(roll[jmin] - pitch),
-        "flank_spacing_m": float(roll[1] - roll[0]),
+        "contact_width_m": contact_width_at_pitch_roll_m(load_gearset("chen2023")),
         "dedendum_max_from_pitch_first_m": float(ded[0]), "dedendum_max_from_pitch_last_m": float(ded[-1]),
         "sun_only_sun_wear_m": float(sts["wear_max_sun_m"].iloc[-1]),
         "sun_only_dte_sp_change": float(sts["dte_sp_m_std"].iloc[-1] / fin["dte_sp_m_std"] - 1),
@@ -131,8 +148,8 @@ def findings(m: dict) -> list[dict]:
         f"ring {m['wear_max_ring_m'] * um:.2f} um", "sun maximum > every other flank's", sun > planet_ring)
     add("dedendum and addendum wear most, pitch line least but not zero",
         f"sun minimum {m['sun_min_wear_m'] * um:.3f} um at {m['sun_min_from_pitch_m'] * 1e3:+.2f} mm from the pitch point",
-        "sun minimum within two grid spacings of the pitch point, and > 0",
-        abs(m["sun_min_from_pitch_m"]) <= 2 * m["flank_spacing_m"] and m["sun_min_wear_m"] > 0)
+        f"sun minimum within the contact width ({m['contact_width_m'] * 1e3:.2f} mm) of the pitch point, and > 0",
+        abs(m["sun_min_from_pitch_m"]) <= m["contact_width_m"] and m["sun_min_wear_m"] > 0)
     add("maximum moves toward the pitch line", f"dedendum maximum {m['dedendum_max_from_pitch_first_m'] * 1e3:.2f} mm "
         f"from the pitch point after the first stage, {m['dedendum_max_from_pitch_last_m'] * 1e3:.2f} mm at the end",
         "distance at the end < after the first stage",

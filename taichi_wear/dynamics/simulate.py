@@ -63,9 +63,14 @@ class MeshTables:
 
 
 def mesh_tables(gs, wear_m: np.ndarray | None = None, n_table: int = DEFAULT_TABLE_POINTS,
-                batch: int = 1, n_quadrature: int = 32) -> MeshTables:
+                batch: int = 1, n_quadrature: int = 32, contact_load_N=None) -> MeshTables:
     """Tables for an involute set (TVMS of the worn profiles, paper Sec. 2.2) or a lumped
-    set (constant stiffness, one pair always in contact)."""
+    set (constant stiffness, one pair always in contact).
+
+    The profile error of a pair (Eq. 20) is the summed wear of its two flanks averaged over
+    the Hertz contact (``wear.archard.contact_averaged_deviation_m``), whose width is that of
+    the nominal planet load ``contact_load_N`` [B] (default: the gear set's torque) on the
+    unworn radii of curvature (Eq. 18)."""
     if gs.kind == "lumped":
         k = np.empty((batch, 2, n_table))
         k[:, 0] = gs.mesh_stiffness_sp_N_per_m
@@ -75,7 +80,6 @@ def mesh_tables(gs, wear_m: np.ndarray | None = None, n_table: int = DEFAULT_TAB
                              inv_pitch=1.0)
         return MeshTables(k, np.zeros_like(k), info, np.array([0.5, 0.5]))
     from ..geometry import PlanetaryGeometry
-    from ..stiffness.reference import flank_wear_at
     from ..stiffness.tvms import flank_grid, pair_stiffness_at
 
     geo = PlanetaryGeometry.from_gearset(gs)
@@ -83,6 +87,11 @@ def mesh_tables(gs, wear_m: np.ndarray | None = None, n_table: int = DEFAULT_TAB
         wear_m = np.zeros((batch, N_FLANKS, 2))
     grid = flank_grid(geo, wear_m.shape[2])
     B = wear_m.shape[0]
+    from ..wear.archard import contact_averaged_deviation_m, effective_modulus_Pa, hertz_half_width_m
+
+    e_star = effective_modulus_Pa(gs.material.youngs_modulus_Pa, gs.material.poisson_ratio)
+    load = np.broadcast_to(np.asarray(geo.nominal_planet_load_N(gs.operating.input_torque_Nm)
+                                      if contact_load_N is None else contact_load_N, dtype=float), (B,))
     k = np.empty((B, 2, n_table))
     e = np.empty((B, 2, n_table))
     pitch = np.empty(2)
@@ -90,8 +99,13 @@ def mesh_tables(gs, wear_m: np.ndarray | None = None, n_table: int = DEFAULT_TAB
     for mt, mesh in enumerate((geo.sp, geo.rp)):
         rho = np.linspace(mesh.roll_start_m, mesh.roll_end_m, n_table)
         k[:, mt] = pair_stiffness_at(geo, gs.material, mesh.name, rho, wear_m, n_quadrature)
-        e[:, mt] = (flank_wear_at(wear_m[:, mesh.flank1], grid[mesh.flank1], rho[None])
-                    + flank_wear_at(wear_m[:, mesh.flank2], grid[mesh.flank2], mesh.roll2_m(rho)[None]))
+        rho2 = np.abs(mesh.roll2_m(rho))
+        inv_R = 1.0 / rho2 - 1.0 / rho if mesh.internal else 1.0 / rho + 1.0 / rho2  # Eq. 18, ring concave
+        a_m = hertz_half_width_m(load[:, None], 1.0 / inv_R[None], geo.face_width_m, e_star)  # [B, n_table]
+        e[:, mt] = (contact_averaged_deviation_m(wear_m[:, mesh.flank1], grid[mesh.flank1], rho[None],
+                                                 a_m * mesh.tooth1.base_radius_m / rho[None])
+                    + contact_averaged_deviation_m(wear_m[:, mesh.flank2], grid[mesh.flank2], rho2[None],
+                                                   a_m * mesh.tooth2.base_radius_m / rho2[None]))
         dx = rho[1] - rho[0]
         cols.append(dict(start=mesh.roll_start_m, end=mesh.roll_end_m, pitch=mesh.base_pitch_m,
                          slots=mesh.n_pair_slots, tab0=rho[0], tab_dx=dx, tab_inv_dx=1.0 / dx,
