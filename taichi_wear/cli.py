@@ -388,6 +388,8 @@ def simulate(
         "Mesh periods settled after each profile update.", L.SETTLE_PERIODS)),
     record: int = typer.Option(_WD.record_periods, callback=ranged(L.RECORD_PERIODS), help=_range_help(
         "Mesh periods recorded per stage.", L.RECORD_PERIODS)),
+    wear_samples: int = typer.Option(_WD.wear_samples_per_period, callback=ranged(L.STEPS_PER_PERIOD),
+                                     help="Contact-integral instants per mesh period (a divisor of --steps is used)."),
     as_json: bool = JSON_OPT,
     out: Optional[Path] = typer.Option(None, help="Directory for stages.parquet, profiles.parquet and figures."),
     overwrite: bool = typer.Option(False, help="Replace files of an earlier run in --out."),
@@ -420,7 +422,8 @@ def simulate(
                         f"{need} steps per mesh period")
     settings = _W(wear_model=wear_model.value, sun_only=sun_only, cycle_limit=cycles, wear_limit_m=wear_limit,
                   max_increment_m=max_increment, steps_per_period=steps, n_profile=n_profile,
-                  first_settle_periods=first_settle, settle_periods=settle, record_periods=record)
+                  first_settle_periods=first_settle, settle_periods=settle, record_periods=record,
+                  wear_samples_per_period=wear_samples)
     timings: dict = {}
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[cyc]}"),
                   TimeElapsedColumn(), console=Console(stderr=True), transient=True) as bar:
@@ -479,6 +482,8 @@ def converge(
     record: int = typer.Option(_WD.record_periods, callback=ranged(L.RECORD_PERIODS),
                                help="Mesh periods recorded per stage."),
     stage_update: str = typer.Option(_WD.stage_update, help="Wear across a stage: ab2 or euler."),
+    wear_samples: int = typer.Option(_WD.wear_samples_per_period, callback=ranged(L.STEPS_PER_PERIOD),
+                                     help="Contact-integral instants per mesh period of the base."),
     as_json: bool = JSON_OPT,
 ):
     """Convergence study of the coupled loop's resolution settings.
@@ -501,7 +506,7 @@ def converge(
         raise SpecError("kind", gs.kind, "wear needs an involute gear set")
     base = replace(_WD, n_profile=n_profile, steps_per_period=steps, max_increment_m=max_increment,
                    first_settle_periods=first_settle, settle_periods=settle, record_periods=record,
-                   stage_update=stage_update)
+                   stage_update=stage_update, wear_samples_per_period=wear_samples)
     res = convergence_study(gs, base)
     if as_json:
         sys.stdout.write(json.dumps(res) + "\n")

@@ -155,6 +155,8 @@ class Simulation(_Strict):
     settle_periods: L.SETTLE_PERIODS.int_type = _W.settle_periods
     record_periods: L.RECORD_PERIODS.int_type = _W.record_periods
     n_profile: L.N_PROFILE.int_type = _W.n_profile
+    wear_samples_per_period: L.STEPS_PER_PERIOD.int_type = _W.wear_samples_per_period
+    stage_update: Literal["ab2", "euler"] = _W.stage_update
     precision: Literal["f64", "f32"] = "f64"
 
 

@@ -32,6 +32,13 @@ STAGE_UPDATES = ("euler", "ab2")
 COUPLED_STEPS_PER_PERIOD = 1024
 
 
+def wear_samples(settings) -> int:
+    """Contact-integral instants per mesh period: the largest divisor of the step count not
+    above ``settings.wear_samples_per_period``."""
+    n = settings.steps_per_period
+    return max(d for d in range(1, min(settings.wear_samples_per_period, n) + 1) if n % d == 0)
+
+
 def stage_rate(rate, prev_rate, dN, dN_prev):
     """The mean wear rate over a stage of dN cycles [m/cycle], second order in the stage
     length: the rate extrapolated linearly from the last two stages (variable-step
@@ -62,6 +69,7 @@ class WearSettings:
     settle_periods: int = 2           # after each profile update (warm start)
     record_periods: int = 1           # whole mesh periods recorded per stage (every slot sweeps the path once)
     steps_per_period: int = COUPLED_STEPS_PER_PERIOD
+    wear_samples_per_period: int = COUPLED_STEPS_PER_PERIOD  # contact-integral instants per mesh period: every step (section 10)
     max_stages: int = 1000
     milestones: tuple = ()            # cycle counts every sample's stages land on exactly
     flank_wear_limits_m: tuple = (None, None, None, None)  # per flank (sun, planet x2, ring)
@@ -177,7 +185,8 @@ def run_coupled(gs, inputs=None, settings: WearSettings = WearSettings(), batch:
         # samples are no longer integrated, their rows are not kept (``_own_stages``)
         ran = np.ones(B, dtype=bool) if stage == 0 else moved
         res = prob.run(settle + st.record_periods, st.record_periods, st.steps_per_period, wear_m=wear,
-                       samples=None if ran.all() else ran)
+                       samples=None if ran.all() else ran,
+                       wear_samples_per_period=wear_samples(st))
         t2 = time.perf_counter()
         timings["stiffness_s"] += t1 - t0
         timings["dynamics_s"] += t2 - t1

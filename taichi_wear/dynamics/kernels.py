@@ -269,10 +269,12 @@ def integrator(real_name: str = "f64"):
     def record(N: ti.template(), S: ti.template(), wear: ti.template(), b, r, rec, cs1, sn1, dt,
                stats: ti.template(), harm: ti.template(), energy: ti.template(), series: ti.template(),
                scratch: ti.template(), wprof: ti.template(), wgrid: ti.template(), wpar: ti.template(),
-               wacc: ti.template(), geo, roll_speed):
+               wacc: ti.template(), geo, roll_speed, wear_stride):
         """Add recorded step ``r`` of sample ``b`` (``record_values`` ``rec``) to the
         statistics, the DTE Fourier sums (cos, sin of the mesh phase: cs1, sn1), the work
-        integrals and, with ``wear``, the flank wear integrals."""
+        integrals and, with ``wear``, on every ``wear_stride``-th step the flank wear integrals
+        of the contact over the ``wear_stride`` steps around it (exact for a centre moving
+        linearly: the contact-integral sampling is set apart from the RK4 step)."""
         nch = ti.static(6 * N + 3)
         for j in ti.static(range(nch)):
             x = rec[j]
@@ -298,14 +300,14 @@ def integrator(real_name: str = "f64"):
             harm[b, 1, h, 1] = harm[b, 1, h, 1] + rec[3 * N] * sn
         for e in ti.static(range(Energy.size())):
             energy[b, e] = energy[b, e] + rec[nch + e] * dt
-        if ti.static(wear):
+        if ti.static(wear) and r % wear_stride == 0:
             # through a per-sample row of global memory, so that one copy of the wear code
             # serves every pair slot (a loop over a local vector would be unrolled 2 N S times)
             nc = ti.static(PairContact.size() * S)
             for m in ti.static(range(2 * N)):
                 for k in ti.static(range(nc * m, nc * (m + 1))):
                     scratch[b, k] = rec[ti.static(nch + Energy.size() + k)]
-            half_step = 0.5 * roll_speed * dt
+            half_step = 0.5 * roll_speed * dt * wear_stride
             inv_v = 1.0 / roll_speed
             for k in range(2 * N * S):  # pair slot k = S m + i of mesh m
                 at = ti.static(PairContact.size()) * k
@@ -328,6 +330,7 @@ def integrator(real_name: str = "f64"):
         minfo: arr(2), xi0: arr(1), cpsi: arr(1), spsi: arr(1),
         t0: real, dt: real, n_steps: ti.i32, record_from: ti.i32, w_mesh: real,
         n_workers: ti.i32,                     # parallel iterations (see DynamicsProblem.run)
+        wear_stride: ti.i32,                   # contact integrals on every wear_stride-th recorded step
         stats: arr(3),                         # [B, n_ch, 4]
         harm: arr(4),                          # [B, 2, N_HARM, 2] DTE of planet 0 (sp, rp)
         energy: arr(2),                        # [B, 4] work integrals (J)
@@ -410,7 +413,8 @@ def integrator(real_name: str = "f64"):
                             rec = record_values(N, S, wear, q, v, diag, pl, w_s, w_c, geo_l, kb_l, cb_l, mcs_l)
                             ph = w_mesh * (t - t0 - record_from * dt)
                             record(N, S, wear, b, step - record_from, rec, ti.cos(ph), ti.sin(ph), dt, stats,
-                                   harm, energy, series, scratch, wprof, wgrid, wpar, wacc, geo_l, roll_speed)
+                                   harm, energy, series, scratch, wprof, wgrid, wpar, wacc, geo_l, roll_speed,
+                                   wear_stride)
                     q += (dt / RK4.b_denominator) * sq
                     v += (dt / RK4.b_denominator) * sv
                 for j in ti.static(range(ndof)):

@@ -272,7 +272,8 @@ class DynamicsProblem:
 
     def run(self, n_periods: int, record_periods: int | None = None,
             steps_per_period: int = DEFAULT_STEPS_PER_PERIOD, series: bool = False,
-            wear_m: np.ndarray | None = None, samples: np.ndarray | None = None) -> DynamicsResult:
+            wear_m: np.ndarray | None = None, samples: np.ndarray | None = None,
+            wear_samples_per_period: int | None = None) -> DynamicsResult:
         """Integrate ``n_periods`` mesh periods, recording the last ``record_periods`` (0:
         integrate only, every statistic NaN).
 
@@ -283,7 +284,8 @@ class DynamicsProblem:
         With ``wear_m`` [B, 4, n_prof] (the current flank wear, for the worn radii of
         curvature) the contact-pressure and sliding integrals of every flank point over the
         recorded periods are returned in ``extras["wear_integrals"]`` [B, 4, n_prof, WearIntegral]
-        (``wear.kernels.func_accumulate_flank``).
+        (``wear.kernels.func_accumulate_flank``), sampled ``wear_samples_per_period`` times per
+        mesh period (a divisor of ``steps_per_period``; None: every step).
         """
         from ..backend import cpu_threads
         from ..layouts import FlankGrid, HertzConst, PairContact, WearIntegral
@@ -299,6 +301,10 @@ class DynamicsProblem:
         n_steps = n_periods * steps_per_period
         record_from = (n_periods - record_periods) * steps_per_period
         n_rec = n_steps - record_from
+        per = steps_per_period if wear_samples_per_period is None else wear_samples_per_period
+        if per < 1 or steps_per_period % per:
+            raise ValueError(f"wear_samples_per_period = {per}: must divide steps_per_period = {steps_per_period}")
+        wear_stride = steps_per_period // per
         B, nch, dt_ = self.batch, n_channels(N), self.dtype
         stats = np.zeros((B, nch, Stat.size()), dt_)
         harm = np.zeros((B, 2, N_HARM, 2), dt_)
@@ -337,7 +343,7 @@ class DynamicsProblem:
             cb=c(m.bearing_c.ravel()), geo=c(self.geo), minfo=c(self.tables.info), xi0=c(self.xi0),
             cpsi=c(np.cos(m.psi_rad)), spsi=c(np.sin(m.psi_rad)),
             t0=self.t, dt=dt, n_steps=n_steps, record_from=record_from, w_mesh=2 * np.pi * f_mesh,
-            n_workers=n_workers, stats=stats, harm=harm, energy=energy, series=ser,
+            n_workers=n_workers, wear_stride=wear_stride, stats=stats, harm=harm, energy=energy, series=ser,
             wprof=c(wprof), wgrid=c(wgrid), wpar=c(wpar), wacc=wacc, scratch=scratch,
             todo=np.ascontiguousarray(todo))
         self.q, self.v = q.astype(float), v.astype(float)
