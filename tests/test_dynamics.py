@@ -244,33 +244,34 @@ sys.stdout.write(np.concatenate([p.q.ravel(), r.std.ravel()]).tobytes().hex())
 """
 
 
-def test_results_independent_of_thread_count():
+_SNIPPET_RUNS: dict = {}
+
+
+def snippet_run(threads: int, strict: str = "0") -> str:
+    """Last stdout line of the snippet in a fresh process (cached: two tests share a run)."""
+    import os
     import subprocess
     import sys
 
-    outs = []
-    for threads in (1, 2):
-        r = subprocess.run([sys.executable, "-c", _THREADS_SNIPPET, str(threads)], capture_output=True, text=True)
+    key = (threads, strict)
+    if key not in _SNIPPET_RUNS:
+        r = subprocess.run([sys.executable, "-c", _THREADS_SNIPPET, str(threads)], capture_output=True, text=True,
+                           env=dict(os.environ, TAICHI_WEAR_STRICT_FP=strict))
         assert r.returncode == 0, r.stderr
-        outs.append(r.stdout.strip().splitlines()[-1])
-    assert outs[0] == outs[1]  # bitwise: each sample runs the same compiled code
+        _SNIPPET_RUNS[key] = r.stdout.strip().splitlines()[-1]
+    return _SNIPPET_RUNS[key]
+
+
+def test_results_independent_of_thread_count():
+    assert snippet_run(1) == snippet_run(2)  # bitwise: each sample runs the same compiled code
 
 
 def test_strict_and_fast_math_agree():
     """TAICHI_WEAR_STRICT_FP=1 (IEEE order of operations) and the default fast_math differ
     by rounding only: measured 3e-13 on q and 6e-11 on the statistics after 4 mesh periods
     through contact switches, which amplify last-bit differences; 1e-9 and 1e-8 bound them."""
-    import os
-    import subprocess
-    import sys
-
-    outs = {}
-    for strict in ("0", "1"):
-        r = subprocess.run([sys.executable, "-c", _THREADS_SNIPPET, "2"], capture_output=True, text=True,
-                           env=dict(os.environ, TAICHI_WEAR_STRICT_FP=strict))
-        assert r.returncode == 0, r.stderr
-        outs[strict] = np.frombuffer(bytes.fromhex(r.stdout.strip().splitlines()[-1]))
-    fast, strict = outs["0"], outs["1"]
+    fast = np.frombuffer(bytes.fromhex(snippet_run(2, "0")))
+    strict = np.frombuffer(bytes.fromhex(snippet_run(2, "1")))
     assert not np.array_equal(fast, strict)  # the two modes really compile differently
     n = 7 * 21  # q of 7 samples x 21 DOF, then the statistics
     assert np.abs(fast[:n] - strict[:n]).max() <= 1e-9 * np.abs(strict[:n]).max()
