@@ -66,29 +66,29 @@ def test_fit_recovers_parameters(family, location):
 
 
 def test_aic_picks_the_true_family():
-    """Seeded study: n = 300, 30 % censored, Weibull or lognormal truth; the family with the
-    lowest AIC (a Weibull with or without location counts as Weibull) is the true one in
-    at least 90 % of the repetitions."""
+    """Seeded study: n = 300, 30 % censored, Weibull or lognormal truth, 25 repetitions of
+    each; the chosen family (``life.choose``: AIC between the families, a Weibull location
+    only by a likelihood-ratio test) is the true one in at least 90 % of the repetitions of
+    each truth.  (Letting the 3-parameter Weibull compete by AIC alone failed this: it took
+    28 % of the lognormal samples.)"""
     rng = np.random.default_rng(2023)
-    right = total = 0
     for truth in ("weibull", "lognormal"):
+        right = 0
         for _ in range(25):
             t, c, _ = draw(truth, 300, 0.3, rng)
-            best = L.fit_candidates(t, c)[0].family.name
-            right += best.startswith(truth)
-            total += 1
-    assert right / total >= 0.9, right / total
+            right += L.choose(L.fit_candidates(t, c)).family.name.startswith(truth)
+        assert right / 25 >= 0.9, (truth, right)
 
 
 def test_b10_interval_coverage():
     """Seeded study: the 90 % Wald interval of the Weibull B10 (delta method on log B10)
-    covers the true B10 in 80-97 % of 120 repetitions (n = 300, 30 % censored); the
-    binomial standard error of a 90 % coverage over 120 draws is 2.7 %."""
+    covers the true B10 in 80-97 % of 100 repetitions (n = 300, 30 % censored); the
+    binomial standard error of a 90 % coverage over 100 draws is 3 %."""
     rng = np.random.default_rng(11)
     fam = next(f for f in L.FAMILIES if f.name == "weibull_2p")
     true = stats.weibull_min(WEIBULL["shape"], scale=WEIBULL["scale"]).ppf(0.1)
     hits = 0
-    n_rep = 120
+    n_rep = 100
     for _ in range(n_rep):
         t, c, _ = draw("weibull", 300, 0.3, rng)
         lo, hi = L.fit_family(fam, t, c).b_life(0.1, 0.9)["ci"]

@@ -210,8 +210,9 @@ def _markdown(s: dict) -> str:
             b = cand["B10"]
             L.append(f"| {cand['family']} | {p} | {cand['loglik']:.2f} | {cand['aic']:.2f} | {cand['delta_aic']:.2f} | "
                      f"{_num(b['estimate'])} | {_num(b['ci'][0])} - {_num(b['ci'][1])} |")
-        ch = r["candidates"][0]
-        L.append(f"\nChosen by AIC: **{ch['family']}**.\n\n| B-life | sun revolutions | {c} % interval (Wald, log scale) "
+        ch = next(cand for cand in r["candidates"] if cand["family"] == r["chosen"])
+        L.append(f"\nChosen: **{ch['family']}** (the family of lower AIC; a Weibull location only where a "
+                 f"likelihood-ratio test asks for it).\n\n| B-life | sun revolutions | {c} % interval (Wald, log scale) "
                  "| hours |\n|---|---|---|---|")
         for k in lifelib.B_FRACTIONS:
             L.append(_b_row(k, ch[k], hpc, r["horizon"]))

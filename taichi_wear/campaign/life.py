@@ -11,7 +11,9 @@
   *Statistical Methods for Reliability Data*, 1998, Eq. 7.3); it is maximised over
   unconstrained parameters, and its curvature at the optimum (the observed information)
   gives each B-life a Wald interval on the log scale by the delta method (Meeker &
-  Escobar Sec. 8.4).  Candidates are ranked by AIC = 2 k - 2 ln L.
+  Escobar Sec. 8.4).  Candidates are ranked by AIC = 2 k - 2 ln L; the reported model is
+  the family of lower AIC and a Weibull location only where a likelihood-ratio test asks
+  for it (:func:`choose`).
 * Checks that say when not to trust a parametric answer: the chosen fit's B10 outside the
   Kaplan-Meier interval, and a life sample made of clusters because an input is discrete.
 * Sensitivity: Spearman rank correlations of life (biased toward zero by censoring) and
@@ -224,7 +226,9 @@ def fit_family(family: Family, life, censored) -> Fit:
     best = None
     for x0 in _start(family, life, censored, t_min):
         r = optimize.minimize(f, x0, method="BFGS", options={"gtol": 1e-6})
-        if not np.isfinite(r.fun) or r.fun >= 1e299 or not r.success:  # polish from a robust simplex
+        # BFGS's "precision loss" (status 2) is a converged optimum of this flat-bottomed
+        # likelihood; anything else is polished from a robust simplex
+        if not np.isfinite(r.fun) or r.fun >= 1e299 or not (r.success or r.status == 2):
             r = optimize.minimize(f, r.x if np.isfinite(r.fun) else x0, method="Nelder-Mead",
                                   options={"xatol": 1e-8, "fatol": 1e-10, "maxiter": 4000})
         if best is None or r.fun < best.fun:
@@ -257,6 +261,30 @@ def fit_candidates(life, censored) -> list[Fit]:
         except ValueError:
             continue
     return sorted(fits, key=lambda f: f.aic)
+
+
+# A location (failure-free life) is kept only when the likelihood-ratio test against the
+# 2-parameter Weibull rejects a zero location at 5 %: the statistic 2 (ln L3 - ln L2) of a
+# parameter on the boundary of its range is a 50:50 mixture of 0 and chi^2(1) (Self & Liang,
+# JASA 82 (1987) 605), whose 95 % point is chi^2(1)'s 90 % point, 2.706.
+LOCATION_LR_CRITICAL = 2.706
+
+
+def choose(fits: list[Fit]) -> Fit:
+    """The model to report: the family (Weibull or lognormal) by AIC of its 2-parameter form,
+    then a Weibull location only if the data ask for it (``LOCATION_LR_CRITICAL``).  A
+    3-parameter Weibull bends to mimic a lognormal body under censoring, so letting it
+    compete by AIC alone picked it for lognormal lives in 28 % of a seeded study (n = 300,
+    30 % censored); the two-step choice keeps AIC between families."""
+    by = {f.family.name: f for f in fits}
+    two = [f for f in fits if f.family.n_params == 2]
+    if not two:
+        return fits[0]
+    best = min(two, key=lambda f: f.aic)
+    w3 = by.get("weibull_3p")
+    if best.family.name == "weibull_2p" and w3 is not None and 2 * (w3.loglik - best.loglik) > LOCATION_LR_CRITICAL:
+        return w3
+    return best
 
 
 # --- checks and the analysis --------------------------------------------------------------
@@ -307,22 +335,22 @@ def life_analysis(life, censored, design=None, inputs=(), confidence: float = CO
                           "delta_aic": f.aic - best_aic, "notes": f.notes,
                           **{k: f.b_life(p, confidence) for k, p in B_FRACTIONS.items()}} for f in fits]
     if fits:
-        chosen = fits[0]
-        out["chosen"] = out["candidates"][0]["family"]
+        chosen = choose(fits)
+        out["chosen"] = chosen.family.name
         kb10 = out["kaplan_meier"]["B10"]
-        pb10 = out["candidates"][0]["B10"]["estimate"]
+        pb10 = next(c for c in out["candidates"] if c["family"] == out["chosen"])["B10"]["estimate"]
         lo, hi = kb10["ci"]
         if kb10["censored_by_horizon"]:
             if pb10 < out["horizon"]:
                 out["warnings"].append(f"the {chosen.family.name} B10 = {pb10:.4g} lies below the horizon, where "
                                        "Kaplan-Meier sees fewer than 10 % failed")
         elif (lo is not None and pb10 < lo) or (hi is not None and pb10 > hi):
-            outside = [f"{c['family']} {c['B10']['estimate']:.4g}" for c in out["candidates"]
-                       if (lo is not None and c["B10"]["estimate"] < lo) or (hi is not None and c["B10"]["estimate"] > hi)]
+            outside = [f"{c['family']} {c['B10']['estimate']:.4g}" for c in out["candidates"] if c["family"] != out["chosen"]
+                       and ((lo is not None and c["B10"]["estimate"] < lo) or (hi is not None and c["B10"]["estimate"] > hi))]
             out["warnings"].append(
-                f"the best parametric B10 ({chosen.family.name}, {pb10:.4g}) lies outside the Kaplan-Meier "
+                f"the chosen parametric B10 ({chosen.family.name}, {pb10:.4g}) lies outside the Kaplan-Meier "
                 f"{int(confidence * 100)} % interval [{lo:.4g}, {'> horizon' if hi is None else f'{hi:.4g}'}] "
-                f"(outside too: {', '.join(outside[1:]) or 'no other candidate'}): the chosen distribution does "
+                f"(outside too: {', '.join(outside) or 'no other candidate'}): the chosen distribution does "
                 "not describe these lives; use the Kaplan-Meier B-lives")
     if design is not None:
         for c in clustered_by(life, design, inputs):
