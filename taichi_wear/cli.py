@@ -363,6 +363,39 @@ from .coupled.loop import WearSettings as _W  # noqa: E402  (the defaults of a c
 _WD = _W()
 
 
+class StageUpdate(str, enum.Enum):  # taichi_wear.coupled.loop.STAGE_UPDATES
+    ab2 = "ab2"
+    euler = "euler"
+
+
+# the resolution settings of a coupled run, shared by simulate and converge
+N_PROFILE_OPT = typer.Option(_WD.n_profile, callback=ranged(L.N_PROFILE),
+                             help=_range_help("Grid points per flank.", L.N_PROFILE))
+COUPLED_STEPS_OPT = typer.Option(_WD.steps_per_period, callback=ranged(L.STEPS_PER_PERIOD),
+                                 help=_range_help("RK4 steps per mesh period.", L.STEPS_PER_PERIOD))
+MAX_INCREMENT_OPT = typer.Option(_WD.max_increment_m, callback=ranged(L.MAX_INCREMENT_M), help=_range_help(
+    "Stage length: largest wear increment of any flank point per stage [m].", L.MAX_INCREMENT_M))
+FIRST_SETTLE_OPT = typer.Option(_WD.first_settle_periods, callback=ranged(L.SETTLE_PERIODS), help=_range_help(
+    "Mesh periods settled from static equilibrium before the first stage.", L.SETTLE_PERIODS))
+SETTLE_OPT = typer.Option(_WD.settle_periods, callback=ranged(L.SETTLE_PERIODS), help=_range_help(
+    "Mesh periods settled after each profile update.", L.SETTLE_PERIODS))
+RECORD_OPT = typer.Option(_WD.record_periods, callback=ranged(L.RECORD_PERIODS), help=_range_help(
+    "Mesh periods recorded per stage.", L.RECORD_PERIODS))
+WEAR_SAMPLES_OPT = typer.Option(_WD.wear_samples_per_period, callback=ranged(L.STEPS_PER_PERIOD),
+                                help="Contact-integral instants per mesh period (the largest divisor of the steps "
+                                     "not above it is used).")
+STAGE_UPDATE_OPT = typer.Option(StageUpdate(_WD.stage_update), help="Wear across a stage: ab2 (second order) or euler.")
+
+
+def _resolution(base: _W, n_profile, steps, max_increment, first_settle, settle, record, wear_samples,
+                stage_update) -> _W:
+    from dataclasses import replace
+
+    return replace(base, n_profile=n_profile, steps_per_period=steps, max_increment_m=max_increment,
+                   first_settle_periods=first_settle, settle_periods=settle, record_periods=record,
+                   wear_samples_per_period=wear_samples, stage_update=stage_update.value)
+
+
 @app.command()
 @cli_errors
 def simulate(
@@ -376,20 +409,14 @@ def simulate(
                                          help="improved (paper), classic (peak pressure) or integral."),
     sun_only: bool = typer.Option(False, "--sun-only", help="Wear the sun alone (paper Figs. 11-12)."),
     no_friction: bool = typer.Option(False, "--no-friction", help="Switch sliding friction off."),
-    max_increment: float = typer.Option(_WD.max_increment_m, callback=ranged(L.MAX_INCREMENT_M), help=_range_help(
-        "Largest wear increment of any flank point per stage [m].", L.MAX_INCREMENT_M)),
-    steps: int = typer.Option(_WD.steps_per_period, callback=ranged(L.STEPS_PER_PERIOD),
-                              help=_range_help("RK4 steps per mesh period.", L.STEPS_PER_PERIOD)),
-    n_profile: int = typer.Option(_WD.n_profile, callback=ranged(L.N_PROFILE),
-                                  help=_range_help("Grid points per flank.", L.N_PROFILE)),
-    first_settle: int = typer.Option(_WD.first_settle_periods, callback=ranged(L.SETTLE_PERIODS), help=_range_help(
-        "Mesh periods settled from static equilibrium before the first stage.", L.SETTLE_PERIODS)),
-    settle: int = typer.Option(_WD.settle_periods, callback=ranged(L.SETTLE_PERIODS), help=_range_help(
-        "Mesh periods settled after each profile update.", L.SETTLE_PERIODS)),
-    record: int = typer.Option(_WD.record_periods, callback=ranged(L.RECORD_PERIODS), help=_range_help(
-        "Mesh periods recorded per stage.", L.RECORD_PERIODS)),
-    wear_samples: int = typer.Option(_WD.wear_samples_per_period, callback=ranged(L.STEPS_PER_PERIOD),
-                                     help="Contact-integral instants per mesh period (a divisor of --steps is used)."),
+    max_increment: float = MAX_INCREMENT_OPT,
+    steps: int = COUPLED_STEPS_OPT,
+    n_profile: int = N_PROFILE_OPT,
+    first_settle: int = FIRST_SETTLE_OPT,
+    settle: int = SETTLE_OPT,
+    record: int = RECORD_OPT,
+    wear_samples: int = WEAR_SAMPLES_OPT,
+    stage_update: StageUpdate = STAGE_UPDATE_OPT,
     as_json: bool = JSON_OPT,
     out: Optional[Path] = typer.Option(None, help="Directory for stages.parquet, profiles.parquet and figures."),
     overwrite: bool = typer.Option(False, help="Replace files of an earlier run in --out."),
@@ -420,10 +447,8 @@ def simulate(
     if steps < need:
         raise SpecError("--steps", steps, f"RK4 would be unstable: the highest natural frequency needs at least "
                         f"{need} steps per mesh period")
-    settings = _W(wear_model=wear_model.value, sun_only=sun_only, cycle_limit=cycles, wear_limit_m=wear_limit,
-                  max_increment_m=max_increment, steps_per_period=steps, n_profile=n_profile,
-                  first_settle_periods=first_settle, settle_periods=settle, record_periods=record,
-                  wear_samples_per_period=wear_samples)
+    settings = _resolution(_W(wear_model=wear_model.value, sun_only=sun_only, cycle_limit=cycles, wear_limit_m=wear_limit),
+                           n_profile, steps, max_increment, first_settle, settle, record, wear_samples, stage_update)
     timings: dict = {}
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[cyc]}"),
                   TimeElapsedColumn(), console=Console(stderr=True), transient=True) as bar:
@@ -469,21 +494,14 @@ def simulate(
 def converge(
     gearset: str = GEARSET_OPT,
     set_: Optional[List[str]] = SET_OPT,
-    n_profile: int = typer.Option(_WD.n_profile, callback=ranged(L.N_PROFILE),
-                                  help=_range_help("Grid points per flank of the base.", L.N_PROFILE)),
-    steps: int = typer.Option(_WD.steps_per_period, callback=ranged(L.STEPS_PER_PERIOD),
-                              help=_range_help("RK4 steps per mesh period of the base.", L.STEPS_PER_PERIOD)),
-    max_increment: float = typer.Option(_WD.max_increment_m, callback=ranged(L.MAX_INCREMENT_M), help=_range_help(
-        "Stage length of the base: largest wear increment per stage [m].", L.MAX_INCREMENT_M)),
-    first_settle: int = typer.Option(_WD.first_settle_periods, callback=ranged(L.SETTLE_PERIODS),
-                                     help="Mesh periods settled before the first stage."),
-    settle: int = typer.Option(_WD.settle_periods, callback=ranged(L.SETTLE_PERIODS),
-                               help="Mesh periods settled after each profile update."),
-    record: int = typer.Option(_WD.record_periods, callback=ranged(L.RECORD_PERIODS),
-                               help="Mesh periods recorded per stage."),
-    stage_update: str = typer.Option(_WD.stage_update, help="Wear across a stage: ab2 or euler."),
-    wear_samples: int = typer.Option(_WD.wear_samples_per_period, callback=ranged(L.STEPS_PER_PERIOD),
-                                     help="Contact-integral instants per mesh period of the base."),
+    n_profile: int = N_PROFILE_OPT,
+    steps: int = COUPLED_STEPS_OPT,
+    max_increment: float = MAX_INCREMENT_OPT,
+    first_settle: int = FIRST_SETTLE_OPT,
+    settle: int = SETTLE_OPT,
+    record: int = RECORD_OPT,
+    wear_samples: int = WEAR_SAMPLES_OPT,
+    stage_update: StageUpdate = STAGE_UPDATE_OPT,
     as_json: bool = JSON_OPT,
 ):
     """Convergence study of the coupled loop's resolution settings.
@@ -494,19 +512,12 @@ def converge(
 
     Example: taichi-wear converge --n-profile 161 --steps 512 --json
     """
-    from dataclasses import replace
-
     from .coupled.convergence import convergence_study, format_table
-    from .coupled.loop import STAGE_UPDATES
 
-    if stage_update not in STAGE_UPDATES:
-        raise SpecError("--stage-update", stage_update, f"must be one of {', '.join(STAGE_UPDATES)}")
     gs = _load(gearset, set_)
     if gs.kind != "involute":
         raise SpecError("kind", gs.kind, "wear needs an involute gear set")
-    base = replace(_WD, n_profile=n_profile, steps_per_period=steps, max_increment_m=max_increment,
-                   first_settle_periods=first_settle, settle_periods=settle, record_periods=record,
-                   stage_update=stage_update, wear_samples_per_period=wear_samples)
+    base = _resolution(_WD, n_profile, steps, max_increment, first_settle, settle, record, wear_samples, stage_update)
     res = convergence_study(gs, base)
     if as_json:
         sys.stdout.write(json.dumps(res) + "\n")

@@ -76,7 +76,10 @@ def test_aic_picks_the_true_family():
         right = 0
         for _ in range(25):
             t, c, _ = draw(truth, 300, 0.3, rng)
-            right += L.choose(L.fit_candidates(t, c)).family.name.startswith(truth)
+            chosen = L.select_model(t, c)
+            if _ == 0:  # the lazy selection is the analysis's choice among all candidates
+                assert chosen.family.name == L.choose(L.fit_candidates(t, c)).family.name
+            right += chosen.family.name.startswith(truth)
         assert right / 25 >= 0.9, (truth, right)
 
 

@@ -270,6 +270,16 @@ def fit_candidates(life, censored) -> list[Fit]:
 LOCATION_LR_CRITICAL = 2.706
 
 
+def select_model(life, censored) -> Fit:
+    """:func:`choose` without fitting what it does not need: the 2-parameter families, and
+    the 3-parameter Weibull only when the Weibull family wins."""
+    by = {f.name: f for f in FAMILIES}
+    fits = [fit_family(by["weibull_2p"], life, censored), fit_family(by["lognormal"], life, censored)]
+    if fits[0].aic <= fits[1].aic:
+        fits.append(fit_family(by["weibull_3p"], life, censored))
+    return choose(fits)
+
+
 def choose(fits: list[Fit]) -> Fit:
     """The model to report: the family (Weibull or lognormal) by AIC of its 2-parameter form,
     then a Weibull location only if the data ask for it (``LOCATION_LR_CRITICAL``).  A

@@ -163,7 +163,7 @@ class Simulation(_Strict):
 class Outputs(_Strict):
     stages: bool = True
     profiles: bool = False
-    profile_decimation: Annotated[int, Field(ge=1, le=400)] = 4  # keep every k-th flank point (<= the grid)
+    profile_decimation: Annotated[int, Field(ge=1, le=2560)] = 4  # keep every k-th flank point (<= the grid)
     milestones: list[L.CYCLE_LIMIT.float_type] = [2e4, 4e4, 6e4, 8e4]
 
 
