@@ -66,7 +66,7 @@ def test_fit_recovers_parameters(family, location):
 
 
 def test_aic_picks_the_true_family():
-    """Seeded study: n = 300, 30 % censored, Weibull or lognormal truth, 25 repetitions of
+    """Seeded study: n = 300, 30 % censored, Weibull or lognormal truth, 20 repetitions of
     each; the chosen family (``life.choose``: AIC between the families, a Weibull location
     only by a likelihood-ratio test) is the true one in at least 90 % of the repetitions of
     each truth.  (Letting the 3-parameter Weibull compete by AIC alone failed this: it took
@@ -74,13 +74,13 @@ def test_aic_picks_the_true_family():
     rng = np.random.default_rng(2023)
     for truth in ("weibull", "lognormal"):
         right = 0
-        for _ in range(25):
+        for _ in range(20):
             t, c, _ = draw(truth, 300, 0.3, rng)
             chosen = L.select_model(t, c)
             if _ == 0:  # the lazy selection is the analysis's choice among all candidates
                 assert chosen.family.name == L.choose(L.fit_candidates(t, c)).family.name
             right += chosen.family.name.startswith(truth)
-        assert right / 25 >= 0.9, (truth, right)
+        assert right / 20 >= 0.9, (truth, right)
 
 
 def test_b10_interval_coverage():

@@ -300,22 +300,23 @@ def integrator(real_name: str = "f64"):
             harm[b, 1, h, 1] = harm[b, 1, h, 1] + rec[3 * N] * sn
         for e in ti.static(range(Energy.size())):
             energy[b, e] = energy[b, e] + rec[nch + e] * dt
-        if ti.static(wear) and r % wear_stride == 0:
-            # through a per-sample row of global memory, so that one copy of the wear code
-            # serves every pair slot (a loop over a local vector would be unrolled 2 N S times)
-            nc = ti.static(PairContact.size() * S)
-            for m in ti.static(range(2 * N)):
-                for k in ti.static(range(nc * m, nc * (m + 1))):
-                    scratch[b, k] = rec[ti.static(nch + Energy.size() + k)]
-            half_step = 0.5 * roll_speed * dt * wear_stride
-            inv_v = 1.0 / roll_speed
-            for k in range(2 * N * S):  # pair slot k = S m + i of mesh m
-                at = ti.static(PairContact.size()) * k
-                fi = scratch[b, at + PairContact.FORCE]
-                if fi > 0.0:
-                    func_accumulate_pair(wprof, wgrid, wpar, wacc, b, k // S >= N, scratch[b, at + PairContact.ROLL],
-                                         fi, ti.abs(scratch[b, at + PairContact.SLIDE]), geo[G.R_SUN], geo[G.R_RING],
-                                         geo[G.R_PLANET], half_step, inv_v)
+        if ti.static(wear):
+            if r % wear_stride == 0:
+                # through a per-sample row of global memory, so that one copy of the wear code
+                # serves every pair slot (a loop over a local vector would be unrolled 2 N S times)
+                nc = ti.static(PairContact.size() * S)
+                for m in ti.static(range(2 * N)):
+                    for k in ti.static(range(nc * m, nc * (m + 1))):
+                        scratch[b, k] = rec[ti.static(nch + Energy.size() + k)]
+                half_step = 0.5 * roll_speed * dt * wear_stride
+                inv_v = 1.0 / roll_speed
+                for k in range(2 * N * S):  # pair slot k = S m + i of mesh m
+                    at = ti.static(PairContact.size()) * k
+                    fi = scratch[b, at + PairContact.FORCE]
+                    if fi > 0.0:
+                        func_accumulate_pair(wprof, wgrid, wpar, wacc, b, k // S >= N, scratch[b, at + PairContact.ROLL],
+                                             fi, ti.abs(scratch[b, at + PairContact.SLIDE]), geo[G.R_SUN], geo[G.R_RING],
+                                             geo[G.R_PLANET], half_step, inv_v)
 
     @ti.kernel
     def kernel_rk4(
