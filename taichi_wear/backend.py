@@ -104,7 +104,8 @@ def init(arch: str = "cpu", threads: int | None = None, offline_cache: bool = Tr
     key = (arch, threads, fast_math)
     if arch not in ARCHS:
         raise ValueError(f"arch = {arch!r}: must be one of {', '.join(ARCHS)}")
-    kwargs = dict(arch=ARCHS[arch], default_fp=ti.f64, fast_math=fast_math, log_level=ti.WARN,
+    kwargs = dict(arch=ARCHS[arch], default_fp=ti.f64, fast_math=fast_math,
+                  log_level=ti.WARN if verbose() else ti.ERROR,  # compile-time warnings only when asked
                   offline_cache=offline_cache)
     if threads:
         kwargs["cpu_max_num_threads"] = int(threads)

@@ -41,7 +41,8 @@ class _OneLineErrors(TyperGroup):
         except click_exceptions.BadParameter as e:
             hint = "/".join(e.param.opts) if e.param is not None and getattr(e.param, "opts", None) else (
                 e.param_hint or "value")
-            typer.echo(f"error: {hint}: {e.message}", err=True)
+            msg = e.message if e.message else e.format_message()
+            typer.echo(f"error: {hint}: {msg}", err=True)
             rv = e.exit_code
         except click_exceptions.ClickException as e:
             typer.echo(f"error: {e.format_message()}", err=True)

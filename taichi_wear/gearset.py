@@ -219,6 +219,8 @@ def read_gearset_data(name_or_path: str | Path) -> dict:
         )
     try:
         return tomllib.loads(path.read_text())
+    except UnicodeDecodeError:
+        raise SpecError("gearset", str(path), "not a UTF-8 TOML file") from None
     except tomllib.TOMLDecodeError as exc:
         raise SpecError("gearset", str(path), f"invalid TOML: {exc}") from None
 

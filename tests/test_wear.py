@@ -249,12 +249,14 @@ def test_contact_averaged_deviation_is_exact_and_well_posed():
 
 def test_ab2_stage_update_is_second_order():
     """The stage rate extrapolates the last two rates linearly: exact for a rate linear in
-    cycles (the mean over the stage is the rate at its midpoint), never negative."""
+    cycles (the mean over the stage is the rate at its midpoint), bounded, never negative."""
     from taichi_wear.coupled.loop import stage_rate
 
     r0, r1 = np.full((1, 4, 3), 2.0), np.full((1, 4, 3), 1.5)  # rate falling 0.5 per 100 cycles
     dN_prev, dN = np.array([100.0]), np.array([60.0])
     got = stage_rate(r1, r0, dN, dN_prev)
     assert np.allclose(got, 1.5 - 0.5 * 30 / 100, rtol=1e-14)  # rate at the stage midpoint
-    assert np.all(stage_rate(r1, r0, np.array([1e4]), dN_prev) == 0.0)  # clipped, wear never shrinks
+    # a long stage after a short one extrapolates only two previous stage lengths ahead
+    assert np.allclose(stage_rate(r1, r0, np.array([1e4]), dN_prev), 1.5 - 0.5 * 200 * 0.5 / 100, rtol=1e-14)
+    assert np.all(stage_rate(r1, np.full((1, 4, 3), 4.0), np.array([1e4]), dN_prev) == 0.0)  # clipped: never shrinks
     assert stage_rate(r1, None, dN, None) is r1

@@ -99,7 +99,15 @@ def analyze(directory, plots: bool = True) -> dict:
     inputs = list(spec["inputs"])
     if len(ok) == 0:
         raise SpecError("directory", str(d), "every sample diverged: nothing to analyse")
+    if spec["sampling"] == "saltelli":
+        # the AB_i rows share all but one coordinate with A: only A and B are independent draws
+        from .sobol import base_size
+
+        n = base_size(spec["samples"], len([k for k, v in spec["inputs"].items()
+                                             if v["distribution"] not in ("fixed", "grid")]))
+        ok = ok[ok["sample_id"] < 2 * n]
     res = lifelib.life_analysis(ok["life_cycles"], ok["censored"], design=ok, inputs=inputs)
+    res["samples_used"] = int(len(ok))
     hours_per_cycle = float((ok["life_hours"] / ok["life_cycles"]).iloc[0])
     res["hours_per_cycle"] = hours_per_cycle
     summary = {"name": manifest["name"], "samples": int(len(samples)), "ok": int(len(ok)),
@@ -109,12 +117,24 @@ def analyze(directory, plots: bool = True) -> dict:
                "sensitivity": {"spearman": lifelib.sensitivity(ok, inputs),
                                "sobol": sobol_analysis(samples, spec, res["confidence"])}}
     figures = _plots(d, ok, res, stages, spec) if plots else []
+    summary = _finite(summary)
     summary["figures"] = [p.name for p in figures]
     with atomic_path(d / "analysis.json") as tmp:
-        tmp.write_text(json.dumps(summary, indent=2))
+        tmp.write_text(json.dumps(summary, indent=2, allow_nan=False))
     with atomic_path(d / "analysis.md") as tmp:
         tmp.write_text(_markdown(summary))
     return summary
+
+
+def _finite(x):
+    """NaN and inf as None, so that analysis.json is JSON."""
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_finite(v) for v in x]
+    if isinstance(x, float) and not np.isfinite(x):
+        return None
+    return x
 
 
 def _plots(d: Path, ok, res, stages, spec) -> list[Path]:
@@ -135,9 +155,10 @@ def _plots(d: Path, ok, res, stages, spec) -> list[Path]:
     ax.fill_between(np.r_[0, km.times], np.r_[1, km.low], np.r_[1, km.high], step="post", color="k", alpha=0.15,
                     label=f"{int(res['confidence'] * 100)} % band")
     tt = np.linspace(1e-6 * t_max, 1.05 * t_max, 300)
-    for i, f in enumerate(fits):
-        ax.plot(tt, f.reliability(tt), lw=1.6 if i == 0 else 0.9, ls="-" if i == 0 else "--",
-                label=f"{f.family.name} (AIC {f.aic:.1f}){' - chosen' if i == 0 else ''}")
+    for f in fits:
+        chosen = f.family.name == res.get("chosen")
+        ax.plot(tt, f.reliability(tt), lw=1.6 if chosen else 0.9, ls="-" if chosen else "--",
+                label=f"{f.family.name} (AIC {f.aic:.1f}){' - chosen' if chosen else ''}")
     ax.axhline(0.9, color="0.6", lw=0.6, ls=":")
     ax.axvline(res["horizon"], color="0.6", lw=0.6, ls=":", label="horizon")
     ax.set(xlabel="life [sun revolutions]", ylabel="reliability", title="reliability", ylim=(-0.02, 1.02))
@@ -148,10 +169,11 @@ def _plots(d: Path, ok, res, stages, spec) -> list[Path]:
     m = (F > 0) & (F < 1)
     ax.plot(np.log(km.times[m]), np.log(-np.log(1 - F[m])), "o", ms=2.5, color="k", label="Kaplan-Meier")
     tt = np.exp(np.linspace(np.log(life.min()) - 0.3, np.log(t_max) + 0.2, 200))
-    for i, f in enumerate(fits):
+    for f in fits:
+        chosen = f.family.name == res.get("chosen")
         R = f.reliability(tt)
         ok_ = (R > 0) & (R < 1)
-        ax.plot(np.log(tt[ok_]), np.log(-np.log(R[ok_])), lw=1.4 if i == 0 else 0.9, ls="-" if i == 0 else "--",
+        ax.plot(np.log(tt[ok_]), np.log(-np.log(R[ok_])), lw=1.4 if chosen else 0.9, ls="-" if chosen else "--",
                 label=f.family.name)
     ax.set(xlabel="ln(life)", ylabel="ln(-ln(reliability))", title="Weibull probability plot: every candidate")
     ax.legend(fontsize=7)

@@ -75,8 +75,11 @@ def kaplan_meier(life, censored, confidence: float = CONFIDENCE) -> KaplanMeier:
     with warnings.catch_warnings():  # undefined (NaN) where S is 0 or 1: taken as 0 and 1 below
         warnings.simplefilter("ignore", RuntimeWarning)
         band = res.sf.confidence_interval(confidence, method="log-log")
-    lo = np.nan_to_num(band.low.probabilities, nan=0.0)
-    hi = np.nan_to_num(band.high.probabilities, nan=1.0)
+    sf = res.sf.probabilities
+    # the log-log band is undefined where S is 1 (before any failure) or 0 (after the last):
+    # it is the estimate itself there
+    lo = np.nan_to_num(np.where(sf >= 1.0, 1.0, np.where(sf <= 0.0, 0.0, band.low.probabilities)), nan=0.0)
+    hi = np.nan_to_num(np.where(sf >= 1.0, 1.0, np.where(sf <= 0.0, 0.0, band.high.probabilities)), nan=1.0)
     return KaplanMeier(times=res.sf.quantiles, reliability=res.sf.probabilities, low=lo, high=hi,
                        confidence=confidence, horizon=float(life.max()))
 
@@ -244,7 +247,7 @@ def fit_family(family: Family, life, censored) -> Fit:
             notes.append("the likelihood is flat in some direction at the optimum: no interval")
     except np.linalg.LinAlgError:
         notes.append("singular information matrix: no interval")
-    fit = Fit(family, best.x, -float(best.fun), cov, t_min, len(life), bool(np.isfinite(best.fun)), notes)
+    fit = Fit(family, best.x, -float(best.fun), cov, t_min, len(life), bool(best.fun < 1e299), notes)
     if family.name == "weibull_3p":
         p = fit.params
         if p["location"] > 0.98 * t_min:
@@ -292,7 +295,10 @@ def choose(fits: list[Fit]) -> Fit:
         return fits[0]
     best = min(two, key=lambda f: f.aic)
     w3 = by.get("weibull_3p")
-    if best.family.name == "weibull_2p" and w3 is not None and 2 * (w3.loglik - best.loglik) > LOCATION_LR_CRITICAL:
+    degenerate = w3 is not None and (not w3.converged or w3.params["shape"] < 1.0
+                                     or w3.params["location"] > 0.98 * w3.t_min_fail)  # unbounded likelihood
+    if (best.family.name == "weibull_2p" and w3 is not None and not degenerate
+            and 2 * (w3.loglik - best.loglik) > LOCATION_LR_CRITICAL):
         return w3
     return best
 

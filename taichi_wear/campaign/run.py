@@ -142,7 +142,12 @@ class ResultSet:
         return self.dir / kind / f"part-{shard:05d}.parquet"
 
     def done_shards(self) -> set[int]:
-        return {int(p.stem.split("-")[1]) for p in (self.dir / "shards").glob("samples-*.parquet")}
+        out = set()
+        for p in (self.dir / "shards").glob("samples-*.parquet"):
+            tag = p.stem.split("-", 1)[1]
+            if tag.isdigit():  # ignore foreign files
+                out.add(int(tag))
+        return out
 
     def remove_temporaries(self) -> list[Path]:
         """Delete the temporary files a killed writer left (``io.atomic_path`` names them
@@ -180,7 +185,9 @@ class ResultSet:
                         if len(part) and not set(part.to_pylist()) <= set(range(lo, hi)):
                             raise ValueError(f"{kind} part holds samples of another shard")
                 good.add(i)
-            except Exception as exc:  # unreadable (truncated, corrupt) or inconsistent: recompute
+            except (ValueError, KeyError, OSError) as exc:  # unreadable (ArrowInvalid is a ValueError) or inconsistent
+                if isinstance(exc, OSError) and not isinstance(exc, FileNotFoundError):
+                    raise  # a transient I/O error (permissions, NFS) is no reason to delete a shard
                 bad[i] = f"{type(exc).__name__}: {exc}"
                 for f in (self.shard_file(i), self.part_file("stages", i), self.part_file("profiles", i)):
                     f.unlink(missing_ok=True)
@@ -261,6 +268,8 @@ def prepare(spec: CampaignSpec, spec_text: str, out_root, resume: bool, overwrit
         raise SpecError("resume", True, "cannot be combined with --overwrite")
     if rs.dir.exists() and not rs.dir.is_dir():
         raise SpecError("out_root", str(rs.dir), "exists and is not a directory")
+    if rs.dir.is_dir():
+        rs.remove_temporaries()  # a writer killed while writing campaign.json leaves only its temporary
     exists = rs.dir.exists() and any(rs.dir.iterdir())
     if exists and overwrite:
         if not ((rs.dir / "campaign.json").exists() or (rs.dir / "manifest.json").exists()):

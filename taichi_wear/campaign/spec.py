@@ -272,7 +272,10 @@ def load_spec(path: str | Path, samples: int | None = None, batch_size: int | No
     path = Path(path)
     if not path.is_file():
         raise SpecError("spec", str(path), "no such file")
-    text = path.read_text()
+    try:
+        text = path.read_text()
+    except UnicodeDecodeError:
+        raise SpecError("spec", str(path), "not a UTF-8 TOML file") from None
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:

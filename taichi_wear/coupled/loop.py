@@ -48,7 +48,10 @@ def stage_rate(rate, prev_rate, dN, dN_prev):
         return rate
     with np.errstate(divide="ignore", invalid="ignore"):
         slope = np.where(dN_prev[:, None, None] > 0, (rate - prev_rate) / dN_prev[:, None, None], 0.0)
-    return np.maximum(rate + 0.5 * dN[:, None, None] * slope, 0.0)
+    # extrapolate at most two previous stage lengths ahead: after a stage cut short (a
+    # milestone), a slope taken over a few cycles must not be amplified over a long stage
+    reach = np.minimum(dN, 2.0 * dN_prev)
+    return np.maximum(rate + 0.5 * reach[:, None, None] * slope, 0.0)
 
 
 @dataclass(frozen=True)
