@@ -79,10 +79,13 @@ def taichi_output():
             sink.close()
 
 
+from .choices import ARCHES  # noqa: E402
+
 with taichi_output():
     import taichi as ti  # noqa: E402
 
 ARCHS = {"cpu": ti.cpu, "cuda": ti.cuda, "vulkan": ti.vulkan}
+assert tuple(ARCHS) == ARCHES
 _state: dict = {}
 
 

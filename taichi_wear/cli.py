@@ -20,13 +20,13 @@ import typer
 from typer._click import exceptions as click_exceptions  # typer's own (vendored) Click
 from typer.core import TyperGroup
 
-from . import __version__
+from . import __version__, choices
 from . import limits as L
-from .errors import SpecError
+from .errors import SpecError, short_repr
 from .geometry import FLANK_NAMES
 
 # library parameter names -> the command-line flag a user typed
-FLAGS = {"overrides": "--set", "out_root": "--out", "resume": "--resume", "overwrite": "--overwrite", "scheduler": "--scheduler",
+FLAGS = {"duty": "--duty", "overrides": "--set", "out_root": "--out", "resume": "--resume", "overwrite": "--overwrite", "scheduler": "--scheduler",
          "workers": "--workers", "directory": "DIR", "spec": "SPEC.toml", "min_ess": "--min-ess"}
 
 
@@ -60,21 +60,15 @@ app = typer.Typer(cls=_OneLineErrors, add_completion=False, no_args_is_help=True
                   help="Coupled wear-dynamics of planetary gear sets (Chen, Dong & Min, Machines 2023).")
 
 
-class Arch(str, enum.Enum):
-    cpu = "cpu"
-    cuda = "cuda"
-    vulkan = "vulkan"
+def _choice(name: str, values: tuple) -> type[enum.Enum]:
+    """A command-line choice (a str enum) from one of the lists of :mod:`taichi_wear.choices`."""
+    return enum.Enum(name, {v: v for v in values}, type=str)
 
 
-class Precision(str, enum.Enum):
-    f64 = "f64"
-    f32 = "f32"
-
-
-class WearModel(str, enum.Enum):  # taichi_wear.wear.archard.WEAR_MODELS
-    improved = "improved"
-    classic = "classic"
-    integral = "integral"
+Arch = _choice("Arch", choices.ARCHES)
+Precision = _choice("Precision", choices.PRECISIONS)
+WearModel = _choice("WearModel", choices.WEAR_MODELS)
+StageUpdate = _choice("StageUpdate", choices.STAGE_UPDATES)
 
 
 def ranged(rng: L.Range):
@@ -108,7 +102,7 @@ def cli_errors(fn):
             return fn(*args, **kwargs)
         except SpecError as exc:
             key = FLAGS.get(exc.key, exc.key)
-            fail(f"{key} = {exc.value!r}: {exc.reason}")
+            fail(f"{key} = {short_repr(exc.value)}: {exc.reason}")
         except OSError as exc:
             where = f"{exc.filename}: " if exc.filename else ""
             fail(f"{where}{exc.strerror or exc}")
@@ -143,10 +137,12 @@ SET_OPT = typer.Option(None, "--set", "-s", help="Override one key, e.g. --set s
 JSON_OPT = typer.Option(False, "--json", help="Print one JSON object on stdout.")
 
 
-def _load(gearset: str, overrides: Optional[List[str]]):
+def _stage(gearset: str, overrides: Optional[List[str]]):
+    """The stage of a gear set with ``--set`` overrides (schema, then physics check)."""
     from .gearset import load_gearset
+    from .stage import Stage
 
-    return load_gearset(gearset, overrides or [])
+    return Stage.build(load_gearset(gearset, overrides or []))
 
 
 def _metadata(gs) -> dict:
@@ -190,7 +186,8 @@ def stiffness(
 
     Example: taichi-wear stiffness --gearset chen2023 --set face_width_m=0.025 --json
     """
-    gs = _load(gearset, set_)
+    stage = _stage(gearset, set_)
+    gs = stage.gearset
     _check_suffix("--out", out, ".parquet")
     _check_suffix("--plot", plot, ".png")
     for p, key in ((out, "--out"), (plot, "--plot")):
@@ -199,7 +196,7 @@ def stiffness(
     from .io import write_parquet
     from .stiffness.report import plot_curves, stiffness_report
 
-    summary, curves = stiffness_report(gs, positions, quadrature)
+    summary, curves = stiffness_report(stage, positions, quadrature)
     if out is not None:
         write_parquet(curves, out, _metadata(gs))
     if plot is not None and not curves.empty:
@@ -241,13 +238,13 @@ def modes(
 
     Example: taichi-wear modes --gearset linparker1999 --set n_planets=4
     """
-    gs = _load(gearset, set_)
+    stage = _stage(gearset, set_)
     from .dynamics.model import build_model
     from .dynamics.modes import mode_table
     from .dynamics.simulate import mesh_tables
 
-    k = mesh_tables(gs).mean_mesh_stiffness_N_per_m()[0]
-    table = mode_table(build_model(gs), float(k[0]), float(k[1]))
+    k = mesh_tables(stage).mean_mesh_stiffness_N_per_m()[0]
+    table = mode_table(build_model(stage), float(k[0]), float(k[1]))
     if as_json:
         sys.stdout.write(json.dumps({"mean_mesh_stiffness_sp_N_per_m": float(k[0]),
                                      "mean_mesh_stiffness_rp_N_per_m": float(k[1]), "modes": table}) + "\n")
@@ -287,20 +284,18 @@ def dynamics(
     Example: taichi-wear dynamics --periods 20 --json --out results/dyn
     """
     names = ["series.parquet", "summary.json", "dte.png", "sun_velocity.png", "load_sharing.png", "dte_spectrum.png"]
-    gs = _load(gearset, list(set_ or []) + (["mesh.friction_coefficient=0"] if no_friction else []))
+    stage = _stage(gearset, list(set_ or []) + (["mesh.friction_coefficient=0"] if no_friction else []))
+    gs = stage.gearset
     _check_out_dir(out, overwrite, names)
     from .dynamics.report import plot_series, series_frame, summary
-    from .dynamics.simulate import DynamicsProblem, min_stable_steps
+    from .dynamics.simulate import DynamicsProblem, check_stable_steps
     from .io import write_json, write_parquet
 
-    need = min_stable_steps(gs)
-    if steps < need:
-        raise SpecError("--steps", steps, f"RK4 would be unstable: the highest natural frequency needs at least "
-                        f"{need} steps per mesh period")
+    check_stable_steps(stage, steps, "--steps")
     if gs.bearings.sun_torsional_N_per_m == 0 and gs.bearings.carrier_torsional_N_per_m == 0:
         typer.echo("warning: neither sun nor carrier has a torsional support: the input torque accelerates "
                    "the gearbox as a whole (set bearings.carrier_torsional_N_per_m for a load shaft)", err=True)
-    prob = DynamicsProblem(gs, precision=precision.value, arch=arch.value)
+    prob = DynamicsProblem(stage, precision=precision.value, arch=arch.value)
     res = prob.run(settle + periods, periods, steps_per_period=steps, series=out is not None)
     summ = summary(res, gs.n_planets)
     summ.update({"gearset": gs.name, "friction": not no_friction and gs.mesh.friction_coefficient > 0,
@@ -370,11 +365,6 @@ from .updating.settings import SMCSettings as _SMCSettings  # noqa: E402  (the d
 _SMC = _SMCSettings()
 
 
-class StageUpdate(str, enum.Enum):  # taichi_wear.coupled.loop.STAGE_UPDATES
-    ab2 = "ab2"
-    euler = "euler"
-
-
 # the resolution settings of a coupled run, shared by simulate and converge
 N_PROFILE_OPT = typer.Option(_WD.n_profile, callback=ranged(L.N_PROFILE),
                              help=_range_help("Grid points per flank.", L.N_PROFILE))
@@ -441,8 +431,9 @@ def simulate(
     """
     names = ["stages.parquet", "profiles.parquet", "summary.json", "fig15_wear_profiles.png",
              "fig17_tvms.png", "fig18_23_dynamics_vs_wear.png"]
-    gs = _load(gearset, list(set_ or []) + (["mesh.friction_coefficient=0"] if no_friction else []))
-    if gs.kind != "involute":
+    stage = _stage(gearset, list(set_ or []) + (["mesh.friction_coefficient=0"] if no_friction else []))
+    gs = stage.gearset
+    if not stage.involute:
         raise SpecError("kind", gs.kind, "wear needs an involute gear set")
     _check_out_dir(out, overwrite, names)
     from rich.console import Console
@@ -450,16 +441,14 @@ def simulate(
 
     from .coupled.duty import load_duty
     from .coupled.loop import profiles_frame, run_coupled, stages_frame
-    from .dynamics.simulate import min_stable_steps
+    from .dynamics.simulate import check_stable_steps
     from .io import write_json, write_parquet
+    from .stage import SampleInputs
 
     duty_cycle = load_duty(duty).cycle() if duty is not None else None
     slowest = min(duty_cycle.speed_rpm) if duty_cycle is not None else None
-    need = min_stable_steps(gs, speed_rpm=slowest)
-    if steps < need:
-        raise SpecError("--steps", steps, f"RK4 would be unstable{' at the slowest duty bin' if slowest else ''}: the "
-                        f"highest natural frequency needs at least {need} steps per mesh period")
-    settings = _resolution(_W(wear_model=wear_model.value, sun_only=sun_only, cycle_limit=cycles, wear_limit_m=wear_limit),
+    check_stable_steps(stage, steps, "--steps", speed_rpm=slowest)
+    settings = _resolution(_W(wear_model=wear_model.value, cycle_limit=cycles, wear_limit_m=wear_limit),
                            n_profile, steps, max_increment, first_settle, settle, record, wear_samples, stage_update)
     timings: dict = {}
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[cyc]}"),
@@ -469,7 +458,8 @@ def simulate(
         def progress(stage, cyc, active):
             bar.update(task, completed=float(cyc.min()), cyc=f"stage {stage + 1}, {cyc.min():.3g} cycles")
 
-        hist = run_coupled(gs, settings=settings, progress=progress, timings=timings, duty=duty_cycle)
+        hist = run_coupled(stage, SampleInputs.from_gearset(gs, sun_only=float(sun_only)), settings,
+                           progress=progress, timings=timings, duty=duty_cycle)
     stages = stages_frame(hist)
     profiles = profiles_frame(hist)
     ref = stages[stages["duty_bin"] == 0] if "duty_bin" in stages else stages  # the dynamics at bin 0
@@ -486,7 +476,7 @@ def simulate(
             "wear_max_m": {f: float(last[f"wear_max_{f}_m"]) for f in FLANK_NAMES},
             "dte_sp_std_m": {"start": float(ref["dte_sp_m_std"].iloc[0]), "end": float(last["dte_sp_m_std"])},
             "dte_rp_std_m": {"start": float(ref["dte_rp_m_std"].iloc[0]), "end": float(last["dte_rp_m_std"])},
-            "settings": {k: v for k, v in settings.__dict__.items() if not isinstance(v, tuple)},
+            "settings": {"sun_only": sun_only, **{k: v for k, v in settings.__dict__.items() if not isinstance(v, tuple)}},
             "timings_s": timings}
     if out is not None:
         from .coupled.report import save_run_figures
@@ -494,7 +484,7 @@ def simulate(
         out.mkdir(parents=True, exist_ok=True)
         write_parquet(stages, out / "stages.parquet", _metadata(gs))
         write_parquet(profiles, out / "profiles.parquet", _metadata(gs))
-        save_run_figures(gs, hist, ref, profiles, out)
+        save_run_figures(stage, hist, ref, profiles, out)
         write_json(out / "summary.json", summ)
     if as_json:
         sys.stdout.write(json.dumps(summ) + "\n")
@@ -532,11 +522,11 @@ def converge(
     """
     from .coupled.convergence import convergence_study, format_table
 
-    gs = _load(gearset, set_)
-    if gs.kind != "involute":
-        raise SpecError("kind", gs.kind, "wear needs an involute gear set")
+    stage = _stage(gearset, set_)
+    if not stage.involute:
+        raise SpecError("kind", stage.gearset.kind, "wear needs an involute gear set")
     base = _resolution(_WD, n_profile, steps, max_increment, first_settle, settle, record, wear_samples, stage_update)
-    res = convergence_study(gs, base)
+    res = convergence_study(stage, base)
     if as_json:
         sys.stdout.write(json.dumps(res) + "\n")
         return

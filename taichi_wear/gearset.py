@@ -16,20 +16,18 @@ import tomllib
 from pathlib import Path
 from typing import Annotated, Literal, Optional, Union
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import Field, model_validator
 
 from . import limits as L
+from .choices import RELIEF_SHAPES
+from .config import Strict, read_toml, validate
 from .errors import SpecError
 
 GEARSET_DIR = Path(__file__).parent / "gearsets"
 
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
-
-
-class Material(_Strict):
+class Material(Strict):
     youngs_modulus_Pa: L.YOUNGS_MODULUS_PA.float_type
     poisson_ratio: Annotated[float, Field(gt=0, lt=0.5)]
 
@@ -39,7 +37,7 @@ class Material(_Strict):
         return self.youngs_modulus_Pa / (2.0 * (1.0 + self.poisson_ratio))
 
 
-class Body(_Strict):
+class Body(Strict):
     """Rigid-body data of a gear or carrier."""
 
     mass_kg: L.MASS_KG.float_type
@@ -61,12 +59,12 @@ class RingGear(Body):
     profile_shift_coefficient: Optional[L.PROFILE_SHIFT.float_type] = None
 
 
-class Operating(_Strict):
+class Operating(Strict):
     input_torque_Nm: L.INPUT_TORQUE_NM.float_type
     input_speed_rpm: L.INPUT_SPEED_RPM.float_type
 
 
-class Bearings(_Strict):
+class Bearings(Strict):
     """Supports of the lumped model (paper Fig. 2; values not given by the paper).
 
     Translational stiffnesses after Lin & Parker, J. Vib. Acoust. 121 (1999) 316, Table 1
@@ -91,7 +89,7 @@ class Bearings(_Strict):
     carrier_torsional_damping_ratio: L.BEARING_DAMPING_RATIO.float_type = 0.5
 
 
-class MeshContact(_Strict):
+class MeshContact(Strict):
     """Mesh damping and sliding friction."""
 
     # Eq. 16 damping ratio; the paper gives none, 0.05 lies in the 0.03-0.1 range of
@@ -106,7 +104,7 @@ class MeshContact(_Strict):
     wear_coefficient_m2_per_N: L.WEAR_COEFFICIENT_M2_PER_N.float_type = 1.8e-15
 
 
-class _Common(_Strict):
+class _Common(Strict):
     name: str
     source: str = ""
     n_planets: Annotated[int, Field(ge=3, le=8)]
@@ -116,16 +114,16 @@ class _Common(_Strict):
     mesh: MeshContact = MeshContact()
 
 
-class ProfileModification(_Strict):
+class ProfileModification(Strict):
     """Tip and root relief of one gear's flanks (spur teeth: profile only, no lead
     modification), an initial profile deviation normal to the flank
-    (``geometry.relief_deviation_m``); lengths are roll distances along the line of action."""
+    (``deviation.relief_deviation_m``); lengths are roll distances along the line of action."""
 
     tip_relief_m: L.RELIEF_M.float_type = 0.0
     tip_relief_length_m: L.RELIEF_LENGTH_M.float_type = 0.0
     root_relief_m: L.RELIEF_M.float_type = 0.0
     root_relief_length_m: L.RELIEF_LENGTH_M.float_type = 0.0
-    shape: Literal["linear", "parabolic"] = "linear"
+    shape: Literal[RELIEF_SHAPES] = "linear"
 
     @model_validator(mode="after")
     def _lengths(self):
@@ -139,12 +137,17 @@ class ProfileModification(_Strict):
         return self.tip_relief_m > 0 or self.root_relief_m > 0
 
 
-class Modifications(_Strict):
+class Modifications(Strict):
     """Profile modifications of every gear (the planet's apply to both its flanks)."""
 
     sun: ProfileModification = ProfileModification()
     planet: ProfileModification = ProfileModification()
     ring: ProfileModification = ProfileModification()
+
+    @property
+    def any(self) -> bool:
+        """Whether any gear has a tip or root relief."""
+        return self.sun.any or self.planet.any or self.ring.any
 
 
 class InvoluteGearSet(_Common):
@@ -189,8 +192,7 @@ class LumpedGearSet(_Common):
 GearSet = Annotated[Union[InvoluteGearSet, LumpedGearSet], Field(discriminator="kind")]
 
 
-class _GearSetFile(BaseModel):
-    model_config = ConfigDict(extra="forbid")
+class _GearSetFile(Strict):
     gearset: GearSet
 
 
@@ -207,45 +209,40 @@ def _parse_value(text: str) -> object:
         return text
 
 
-def apply_overrides(data: dict, overrides: list[str] | tuple[str, ...]) -> dict:
-    """Return a copy of ``data`` with each ``"dotted.key=value"`` applied.
+def apply_overrides(data: dict, overrides) -> dict:
+    """Return a copy of ``data`` with each override applied: ``"dotted.key=value"`` strings
+    (the command line's ``--set``, the value a TOML literal) or a mapping of dotted keys to
+    values (a spec's ``[gearset.overrides]``).
 
     A key must already exist in ``data`` or be a known field (checked later by the
     model), so a typo is reported by validation as an unknown key.
     """
     import copy
 
+    if isinstance(overrides, dict):
+        pairs = list(overrides.items())
+    else:
+        pairs = []
+        for item in overrides:
+            if "=" not in item:
+                raise SpecError("overrides", item, "expected key=value")
+            key, _, text = item.partition("=")
+            pairs.append((key.strip(), _parse_value(text.strip())))
     out = copy.deepcopy(data)
-    for item in overrides:
-        if "=" not in item:
-            raise SpecError("overrides", item, "expected key=value")
-        key, _, text = item.partition("=")
-        key = key.strip()
+    for key, value in pairs:
         parts = key.split(".")
         if not key or any(not p for p in parts):
-            raise SpecError("overrides", item, "empty key")
+            raise SpecError("overrides", key, "empty key")
         node = out
         for p in parts[:-1]:
             child = node.get(p)
             if child is None:
                 child = node[p] = {}
             if not isinstance(child, dict):
-                raise SpecError(key, text, f"'{p}' is not a section")
+                raise SpecError(key, value, f"'{p}' is not a section")
             node = child
-        node[parts[-1]] = _parse_value(text.strip())
+        node[parts[-1]] = value
     return out
-
-
-def _first_error(err: ValidationError, data: dict) -> SpecError:
-    e = err.errors()[0]
-    loc = [str(p) for p in e["loc"] if p not in ("gearset", "involute", "lumped")]
-    key = ".".join(loc) or "gearset"
-    value = e.get("input")
-    if e["type"] == "extra_forbidden":
-        return SpecError(key, value, "unknown key")
-    if e["type"] == "missing":
-        return SpecError(key, None, "missing required key")
-    return SpecError(key, value, e["msg"].removeprefix("Value error, "))
 
 
 def read_gearset_data(name_or_path: str | Path) -> dict:
@@ -258,31 +255,20 @@ def read_gearset_data(name_or_path: str | Path) -> dict:
             "gearset", str(name_or_path),
             f"no such file or built-in set (built-in: {', '.join(builtin_gearsets())})",
         )
-    try:
-        return tomllib.loads(path.read_text())
-    except UnicodeDecodeError:
-        raise SpecError("gearset", str(path), "not a UTF-8 TOML file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError("gearset", str(path), f"invalid TOML: {exc}") from None
+    return read_toml(path, "gearset")[0]
 
 
 def build_gearset(data: dict) -> InvoluteGearSet | LumpedGearSet:
-    """Validate a mapping into a gear set and check that it can be built."""
+    """Validate a mapping into a gear set (the schema: keys, types, physical ranges).  Whether
+    its teeth can be built is the stage's physics check (:meth:`taichi_wear.stage.Stage.build`)."""
     data = dict(data)
     data.setdefault("kind", "involute")
     if data["kind"] not in ("involute", "lumped"):
         raise SpecError("kind", data["kind"], "must be 'involute' or 'lumped'")
-    try:
-        gs = _GearSetFile.model_validate({"gearset": data}).gearset
-    except ValidationError as err:
-        raise _first_error(err, data) from None
-    if isinstance(gs, InvoluteGearSet):
-        from .geometry import check_buildable
-
-        check_buildable(gs)
-    return gs
+    return validate(_GearSetFile, {"gearset": data}, drop={"gearset", "involute", "lumped"}, root="gearset").gearset
 
 
 def load_gearset(name_or_path: str | Path = "chen2023", overrides=()) -> InvoluteGearSet | LumpedGearSet:
-    """Load a built-in set by name, or a TOML file by path, with ``key=value`` overrides."""
-    return build_gearset(apply_overrides(read_gearset_data(name_or_path), list(overrides)))
+    """Load a built-in set by name, or a TOML file by path, with overrides (``key=value``
+    strings or a mapping of dotted keys, :func:`apply_overrides`)."""
+    return build_gearset(apply_overrides(read_gearset_data(name_or_path), overrides))

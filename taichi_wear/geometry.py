@@ -250,7 +250,7 @@ class PlanetaryGeometry:
         # ISO 21771 tip alteration of sun and planet, k = y - (x_s + x_p) <= 0, keeps the
         # standard tip clearance of the s-p mesh at its operating centre distance
         k = (tip_alteration(gs.sun.teeth + gs.planet.teeth, x_s + x_p, common["pressure_angle_rad"])
-             if getattr(gs, "keep_tip_clearance", True) else 0.0)
+             if gs.keep_tip_clearance else 0.0)
         return cls(
             sun=Tooth(gs.sun.teeth, False, bore_radius_m=gs.sun.bore_radius_m, profile_shift_coefficient=x_s,
                       tip_alteration_coefficient=k, **common),
@@ -358,9 +358,7 @@ def stage_profile_shifts(gs) -> tuple[float, float, float]:
     """(x_s, x_p, x_r) of a gear set: the sun's and planet's as given, the ring's as given
     or, when omitted, the one that makes the r-p mesh backlash-free at the s-p centre
     distance (:func:`ring_profile_shift`)."""
-    x_s = getattr(gs.sun, "profile_shift_coefficient", 0.0)
-    x_p = getattr(gs.planet, "profile_shift_coefficient", 0.0)
-    x_r = getattr(gs.ring, "profile_shift_coefficient", None)
+    x_s, x_p, x_r = gs.sun.profile_shift_coefficient, gs.planet.profile_shift_coefficient, gs.ring.profile_shift_coefficient
     if x_r is None:
         x_r = ring_profile_shift(gs.sun.teeth, gs.planet.teeth, gs.ring.teeth, x_s, x_p,
                                  math.radians(gs.pressure_angle_deg)) if (x_s or x_p) else 0.0
@@ -380,9 +378,8 @@ def min_teeth_no_undercut(addendum_coefficient: float, pressure_angle_rad: float
 def check_buildable(gs) -> PlanetaryGeometry:
     """Reject an involute gear set that cannot be built; return its geometry."""
     zs, zp, zr, n = gs.sun.teeth, gs.planet.teeth, gs.ring.teeth, gs.n_planets
-    x_s = getattr(gs.sun, "profile_shift_coefficient", 0.0)
-    x_p = getattr(gs.planet, "profile_shift_coefficient", 0.0)
-    x_r_given = getattr(gs.ring, "profile_shift_coefficient", None)
+    x_s, x_p, x_r_given = (gs.sun.profile_shift_coefficient, gs.planet.profile_shift_coefficient,
+                           gs.ring.profile_shift_coefficient)
     shifted = bool(x_s or x_p or x_r_given)
     if zr != zs + 2 * zp and not shifted:
         raise SpecError("ring.teeth", zr, f"a standard 2K-H set needs z_r = z_s + 2 z_p = {zs + 2 * zp} "
@@ -405,14 +402,16 @@ def check_buildable(gs) -> PlanetaryGeometry:
         raise SpecError("planet.profile_shift_coefficient", x_p, f"x_s + x_p = {x_s + x_p:g} is so negative that "
                         "the sun-planet mesh has no operating pressure angle") from None
     x_r = stage_profile_shifts(gs)[2]
-    L.PROFILE_SHIFT.check("ring.profile_shift_coefficient", x_r)  # computed: the shifts of sun and planet set it
+    if x_r_given is None and not L.PROFILE_SHIFT.ok(x_r):  # computed: the shift the user set is at fault
+        key, x = ("planet.profile_shift_coefficient", x_p) if x_p else ("sun.profile_shift_coefficient", x_s)
+        raise SpecError(key, x, f"makes the computed ring shift x_r = {x_r:.4g} {L.PROFILE_SHIFT.message()}")
     if x_r_given is not None:
         x_r = ring_profile_shift(zs, zp, zr, x_s, x_p, alpha)
         if abs(x_r_given - x_r) > RING_SHIFT_TOLERANCE:
             raise SpecError("ring.profile_shift_coefficient", x_r_given, f"the r-p mesh is backlash-free at the "
                             f"s-p centre distance with x_r = {x_r:.6f}; omit it to have it computed")
     geo = PlanetaryGeometry.from_gearset(gs)
-    a_given = getattr(gs, "centre_distance_m", None)
+    a_given = gs.centre_distance_m
     if a_given is not None and abs(a_given - geo.centre_distance_m) > CENTRE_DISTANCE_TOLERANCE_M:
         raise SpecError("centre_distance_m", a_given, f"the profile shifts give a backlash-free centre distance of "
                         f"{geo.centre_distance_m:.7g} m")
@@ -435,56 +434,20 @@ def check_buildable(gs) -> PlanetaryGeometry:
         if mesh.contact_ratio < 1:
             raise SpecError(key, gs.addendum_coefficient,
                             f"contact ratio of the {mesh.name} mesh is {mesh.contact_ratio:.4f} < 1")
-    mods = getattr(gs, "modifications", None)
-    if mods is not None:
-        active = {"sun": [geo.flanks[0]], "planet": [geo.flanks[1], geo.flanks[2]], "ring": [geo.flanks[3]]}
-        for gear, flanks in active.items():
-            m = getattr(mods, gear)
-            span = min(f.roll_max_m - f.roll_min_m for f in flanks)
-            for part in ("tip", "root"):
-                length = getattr(m, f"{part}_relief_length_m")
-                if getattr(m, f"{part}_relief_m") > 0 and length > span:
-                    raise SpecError(f"modifications.{gear}.{part}_relief_length_m", length,
-                                    f"longer than the active flank ({span:.6g} m of roll)")
+    active = {"sun": [geo.flanks[0]], "planet": [geo.flanks[1], geo.flanks[2]], "ring": [geo.flanks[3]]}
+    for gear, flanks in active.items():
+        m = getattr(gs.modifications, gear)
+        span = min(f.roll_max_m - f.roll_min_m for f in flanks)
+        for part in ("tip", "root"):
+            length = getattr(m, f"{part}_relief_length_m")
+            if getattr(m, f"{part}_relief_m") > 0 and length > span:
+                raise SpecError(f"modifications.{gear}.{part}_relief_length_m", length,
+                                f"longer than the active flank ({span:.6g} m of roll)")
+        if m.tip_relief_m > 0 and m.root_relief_m > 0 and m.tip_relief_length_m + m.root_relief_length_m > span:
+            raise SpecError(f"modifications.{gear}.root_relief_length_m", m.root_relief_length_m,
+                            f"tip and root relief overlap: {m.tip_relief_length_m:.6g} + {m.root_relief_length_m:.6g} m "
+                            f"of roll exceed the active flank ({span:.6g} m)")
     clearance = 2 * geo.centre_distance_m * math.sin(math.pi / n) - 2 * geo.planet.tip_radius_m
     if clearance <= 0:
         raise SpecError("n_planets", n, "neighbouring planets overlap")
     return geo
-
-
-RELIEF_SHAPES = {"linear": 1.0, "parabolic": 2.0}  # exponent of the relief over its length
-
-
-def relief_deviation_m(tooth: Tooth, flank: Flank, roll_m, tip_m: float = 0.0, tip_length_m: float = 0.0,
-                       root_m: float = 0.0, root_length_m: float = 0.0, shape: str = "linear") -> np.ndarray:
-    """Profile deviation [m] of a relieved spur flank at roll distances ``roll_m``: material
-    removed normal to the involute, along the line of action (the direction of the profile
-    error of load sharing, docs/model.md section 3).
-
-    Tip relief C_a over a roll length L_a from the tip circle, root relief C_f over L_f
-    from the start of the active profile (the flank's root-side end), each linear or
-    parabolic: C (s / L)^p with s the roll distance into the relieved zone and p = 1 or 2
-    (the usual forms, e.g. ISO 21771:2007 section 7.4; Smith, Gear Noise and Vibration,
-    2003, ch. 2).  The tip of an internal gear lies at its smallest roll distance."""
-    p = RELIEF_SHAPES[shape]
-    roll = np.asarray(roll_m, dtype=float)
-    out = np.zeros_like(roll)
-    tip_roll = tooth.tip_roll_m()
-    if tip_m > 0:
-        s = (tip_roll + tip_length_m - roll) if tooth.internal else (roll - (tip_roll - tip_length_m))
-        out += tip_m * np.clip(s / tip_length_m, 0.0, None) ** p
-    if root_m > 0:
-        s = (roll - (flank.roll_max_m - root_length_m)) if tooth.internal else (flank.roll_min_m + root_length_m - roll)
-        out += root_m * np.clip(s / root_length_m, 0.0, None) ** p
-    return out
-
-
-def relief_profiles_m(geo: "PlanetaryGeometry", modifications, n_profile: int) -> np.ndarray:
-    """[4, n_profile] relief of every flank on its wear grid (flank order of FLANK_NAMES);
-    ``modifications`` has ``sun``, ``planet``, ``ring`` with the fields of
-    ``gearset.ProfileModification``."""
-    teeth = (geo.sun, geo.planet, geo.planet, geo.ring)
-    mods = (modifications.sun, modifications.planet, modifications.planet, modifications.ring)
-    return np.stack([relief_deviation_m(t, f, f.grid(n_profile), m.tip_relief_m, m.tip_relief_length_m,
-                                        m.root_relief_m, m.root_relief_length_m, m.shape)
-                     for t, f, m in zip(teeth, geo.flanks, mods)])

@@ -111,6 +111,7 @@ SEED = Range(0, 2**63 - 1, "numpy SeedSequence entropy")
 RELIEF_M = Range(0.0, 200e-6, "tip and root reliefs of spur gears are a few to some tens of um "
                  "(about the tooth deflection under load)")
 RELIEF_LENGTH_M = Range(0.0, 0.05, "roll length of a relief along the line of action, a fraction of the path of contact")
+SWITCH = Range(0.0, 1.0, "a switch: 0 all flanks wear, 1 the sun alone")
 RELIEF_SCALE = Range(0.0, 5.0, "multiplier of every relief amount (manufacturing scatter; 1 = as designed)")
 
 # --- observations of a gearbox in service (taichi-wear update) ---------------------------

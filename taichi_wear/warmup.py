@@ -15,14 +15,15 @@ def warm_up(n_planets: int = 4) -> None:
 
     from .gearset import load_gearset
     from .coupled.loop import WearSettings, run_coupled
+    from .stage import Stage
 
-    gs = load_gearset("chen2023", [f"n_planets={n_planets}"] if n_planets != 4 else [])
+    stage = Stage.build(load_gearset("chen2023", [f"n_planets={n_planets}"] if n_planets != 4 else []))
     # one stage with wear integrals, one without: both kernel variants, and the stiffness kernel
-    run_coupled(gs, settings=WearSettings(cycle_limit=1.0, first_settle_periods=1, record_periods=1,
+    run_coupled(stage, settings=WearSettings(cycle_limit=1.0, first_settle_periods=1, record_periods=1,
                                           steps_per_period=128, max_stages=1))
     from .dynamics.simulate import DynamicsProblem
 
-    DynamicsProblem(gs).run(1, 1, steps_per_period=128)
+    DynamicsProblem(stage).run(1, 1, steps_per_period=128)
     from .wear.kernels import integrals_from_history
 
     integrals_from_history(np.zeros((1, 4)) + 1e-3, 0, 0.02, 1.0, 1e-6, np.array([[0.0, 1e-3, 1e3]] * 4), 2)

@@ -13,6 +13,7 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
+from taichi_wear.stage import Stage
 from taichi_wear.cli import app
 
 runner = CliRunner()
@@ -250,7 +251,7 @@ def test_fit_distribution_reproduces_the_default_campaign():
 
 
 def test_diverging_sample_is_flagged_and_the_others_go_on():
-    from taichi_wear.dynamics.simulate import SampleInputs
+    from taichi_wear.stage import SampleInputs
     from taichi_wear.gearset import load_gearset
     from taichi_wear.coupled.loop import WearSettings, run_coupled
 
@@ -260,9 +261,9 @@ def test_diverging_sample_is_flagged_and_the_others_go_on():
     # negative mesh damping (impossible physically) makes sample 1 blow up
     inputs = SampleInputs.from_gearset(gs, 3, mesh_damping_ratio=np.array([0.05, -2.0, 0.05]),
                                        friction_coefficient=np.array([0.1, 0.16, 0.2]))
-    h = run_coupled(gs, inputs, fast)
+    h = run_coupled(Stage.build(gs), inputs, fast)
     assert h.diverged.tolist() == [False, True, False]
-    alone = run_coupled(gs, SampleInputs.from_gearset(gs, 1, friction_coefficient=0.2), fast)
+    alone = run_coupled(Stage.build(gs), SampleInputs.from_gearset(gs, 1, friction_coefficient=0.2), fast)
     assert np.array_equal(alone.profiles_m[-1][0], h.profiles_m[-1][2])
     assert np.all(np.isfinite(h.profiles_m[-1]))
 

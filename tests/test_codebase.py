@@ -12,15 +12,18 @@ import pytest
 ROOT = Path(__file__).parent.parent
 PKG = ROOT / "taichi_wear"
 
-# geometry -> stiffness -> wear laws -> dynamics -> coupled loop -> campaign -> updating -> CLI, over the
-# utilities every layer may use (errors, limits, named layouts, the Taichi backend, file I/O)
+# geometry -> flank deviation -> gear set -> stiffness -> wear laws -> the stage (built once) -> dynamics ->
+# coupled loop -> campaign -> updating -> CLI, over the utilities every layer may use (errors, limits, choice
+# lists, the config base, named layouts, the Taichi backend, file I/O)
 LAYERS = [
     {"taichi_wear", "taichi_wear.errors", "taichi_wear.limits", "taichi_wear.layouts", "taichi_wear.backend",
-     "taichi_wear.io"},
+     "taichi_wear.io", "taichi_wear.choices", "taichi_wear.config"},
     {"taichi_wear.geometry"},
+    {"taichi_wear.deviation"},
     {"taichi_wear.gearset"},
     {"taichi_wear.stiffness"},
     {"taichi_wear.wear"},
+    {"taichi_wear.stage"},
     {"taichi_wear.dynamics"},
     {"taichi_wear.coupled"},
     {"taichi_wear.campaign"},
@@ -190,12 +193,15 @@ def test_out_of_range_gearset_values_refused(override):
 
 
 def test_drawn_values_outside_the_range_refused():
+    """The schema admits the distribution; the check when the campaign opens refuses its draws."""
+    from taichi_wear.campaign.run import check_campaign
     from taichi_wear.campaign.spec import parse_spec
     from taichi_wear.errors import SpecError
 
     # a normal friction coefficient of std 0.5 draws negative values among 64 samples
     data = {"name": "r", "samples": 64, "seed": 1, "life": {"wear_limit_m": 8e-6},
             "inputs": {"friction_coefficient": {"distribution": "normal", "mean": 0.15, "std": 0.5}}}
+    spec = parse_spec(data)
     with pytest.raises(SpecError) as exc:
-        parse_spec(data)
+        check_campaign(spec)
     assert exc.value.key == "inputs.friction_coefficient" and "drawn" in exc.value.reason

@@ -87,10 +87,11 @@ def test_first_kernel_of_a_worker_compiles_in_its_task_thread():
     from taichi_wear.campaign.distributed import TaichiWorkerPlugin
     from taichi_wear.dynamics.simulate import mesh_tables
     from taichi_wear.gearset import load_gearset
+    from taichi_wear.stage import Stage
 
     gs = load_gearset("chen2023")
     with LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster, \
             Client(cluster) as client:
         client.register_plugin(TaichiWorkerPlugin("cpu"))
-        tables = client.submit(mesh_tables, gs, retries=0, pure=False).result(timeout=300)
+        tables = client.submit(mesh_tables, Stage.build(gs), retries=0, pure=False).result(timeout=300)
     assert tables.k_N_per_m.shape[0] == 1 and (tables.k_N_per_m > 0).any()

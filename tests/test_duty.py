@@ -8,10 +8,11 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
+from taichi_wear.stage import Stage
 from taichi_wear.cli import app
 from taichi_wear.coupled.duty import DutyCycle, DutyTable
 from taichi_wear.coupled.loop import WearSettings, run_coupled, stages_frame
-from taichi_wear.dynamics.simulate import SampleInputs
+from taichi_wear.stage import SampleInputs
 
 from .test_campaign import SMALL
 
@@ -26,9 +27,9 @@ def _inputs(gs, n=2):
 
 
 def test_one_bin_is_the_constant_load_run_bit_for_bit(chen):
-    base = stages_frame(run_coupled(chen, _inputs(chen), FAST))
+    base = stages_frame(run_coupled(Stage.build(chen), _inputs(chen), FAST))
     one = DutyCycle((chen.operating.input_torque_Nm,), (chen.operating.input_speed_rpm,), (1.0,))
-    h = run_coupled(chen, _inputs(chen), FAST, duty=one)
+    h = run_coupled(Stage.build(chen), _inputs(chen), FAST, duty=one)
     duty = stages_frame(h)
     assert (duty["duty_bin"] == 0).all()
     pd.testing.assert_frame_equal(base, duty.drop(columns="duty_bin"), check_exact=True)
@@ -49,10 +50,10 @@ def test_a_stage_of_three_bins_adds_their_cycle_weighted_rates(chen):
     def first_rate(h):
         return (h.profiles_m[1] - h.profiles_m[0]) / h.cycles[1][:, None, None]
 
-    singles = [run_coupled(chen, _inputs(chen), one_stage,
+    singles = [run_coupled(Stage.build(chen), _inputs(chen), one_stage,
                            duty=DutyCycle((bins.torque_Nm[j],), (bins.speed_rpm[j],), (1.0,))) for j in range(3)]
     r = [first_rate(h) for h in singles]
-    h = run_coupled(chen, _inputs(chen), one_stage, duty=bins)
+    h = run_coupled(Stage.build(chen), _inputs(chen), one_stage, duty=bins)
     mixed = first_rate(h)
     want = sum(c * rj for c, rj in zip(bins.cycle_fraction, r))
     # rounding of (rate x dN) / dN only

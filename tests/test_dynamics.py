@@ -5,10 +5,12 @@ import numpy as np
 import pytest
 from scipy import linalg
 
+from taichi_wear.stage import Stage
 from taichi_wear.dynamics.model import build_model
 from taichi_wear.dynamics.modes import mode_table
 from taichi_wear.dynamics.reference import NumpyDynamics
-from taichi_wear.dynamics.simulate import DynamicsProblem, SampleInputs, mesh_tables
+from taichi_wear.dynamics.simulate import DynamicsProblem, mesh_tables
+from taichi_wear.stage import SampleInputs
 from taichi_wear.gearset import load_gearset
 
 # Lin & Parker (1999), Table 2 (docs/model.md section 9), Hz
@@ -22,7 +24,7 @@ LP4 = {"rotational": [0, 1536.5, 1970.6, 2625.7, 7773.6, 13071.1],
 @pytest.mark.parametrize("n,ref", [(3, LP3), (4, LP4)])
 def test_lin_parker_natural_frequencies(n, ref):
     gs = load_gearset("linparker1999", [f"n_planets={n}"])
-    table = mode_table(build_model(gs), 5e8, 5e8)
+    table = mode_table(build_model(Stage.build(gs)), 5e8, 5e8)
     for kind, freqs in ref.items():
         ours = [r for r in table if r["type"] == kind]
         assert len(ours) == len(freqs)
@@ -41,27 +43,27 @@ def test_lin_parker_natural_frequencies(n, ref):
 
 def test_five_planets_modal_structure():
     gs = load_gearset("linparker1999", ["n_planets=5"])
-    table = mode_table(build_model(gs), 5e8, 5e8)
+    table = mode_table(build_model(Stage.build(gs)), 5e8, 5e8)
     kinds = [r["type"] for r in table]
     assert kinds.count("rotational") == 6 and kinds.count("translational") == 6 and kinds.count("planet") == 3
     assert all(r["multiplicity"] == 2 for r in table if r["type"] == "planet")  # N - 3
     assert all(r["multiplicity"] == 2 for r in table if r["type"] == "translational")
     # planet-mode frequencies do not depend on N (Lin & Parker 1999)
-    f4 = sorted(r["frequency_Hz"] for r in mode_table(build_model(load_gearset("linparker1999", ["n_planets=4"])), 5e8, 5e8)
+    f4 = sorted(r["frequency_Hz"] for r in mode_table(build_model(Stage.build(load_gearset("linparker1999", ["n_planets=4"]))), 5e8, 5e8)
                 if r["type"] == "planet")
     f5 = sorted(r["frequency_Hz"] for r in table if r["type"] == "planet")
     assert np.allclose(f4, f5, rtol=1e-9)
 
 
 def test_rigid_motions_leave_meshes_and_bearings_unstrained():
-    m = build_model(load_gearset("chen2023"))
+    m = build_model(Stage.build(load_gearset("chen2023")))
     J, G0, G1 = (m.full_rows(r) for r in m.mesh_rows())
     R = m.rigid_rotation()
     assert np.allclose(J @ R, 0, atol=1e-15)
     assert np.allclose(G0 @ R, 0, atol=1e-15) and np.allclose(G1 @ R, 0, atol=1e-15)
     assert np.allclose(m.planet_bearing_rows().reshape(-1, m.ndof) @ R, 0, atol=1e-15)
     # no sliding at the pitch point under the nominal rotation
-    geo_tab = mesh_tables(load_gearset("chen2023"))
+    geo_tab = mesh_tables(Stage.build(load_gearset("chen2023")))
     vnom = m.nominal_velocity(1500 * 2 * np.pi / 60)
     for mesh in range(2 * m.n_planets):
         rho_p = geo_tab.pitch_roll_m[0 if mesh < m.n_planets else 1]
@@ -79,7 +81,7 @@ def test_rk4_fourth_order_on_linear_case():
     gs = _linear_lumped()
     errs = []
     for steps in (256, 512, 1024):
-        p = DynamicsProblem(gs)
+        p = DynamicsProblem(Stage.build(gs))
         q_eq = p.q.copy()
         dq = np.zeros_like(q_eq)
         dq[0, 0] = 1e-7  # sun displaced by 0.1 um in x (meshes stay loaded)
@@ -100,7 +102,7 @@ def test_rk4_fourth_order_on_linear_case():
 
 def test_constant_stiffness_equal_sharing_and_torque_balance():
     gs = load_gearset("linparker1999", ["bearings.carrier_torsional_N_per_m=1e7"])
-    p = DynamicsProblem(gs)
+    p = DynamicsProblem(Stage.build(gs))
     r = p.run(40, 10, steps_per_period=64)
     N = gs.n_planets
     for n in range(N):
@@ -113,7 +115,7 @@ def test_constant_stiffness_equal_sharing_and_torque_balance():
 @pytest.fixture(scope="module")
 def chen_run():
     gs = load_gearset("chen2023")
-    p = DynamicsProblem(gs)
+    p = DynamicsProblem(Stage.build(gs))
     return gs, p.run(40, 20)
 
 
@@ -140,7 +142,7 @@ def test_kernel_equals_numpy_reference():
     B = 3
     inputs = SampleInputs.from_gearset(gs, B, friction_coefficient=rng.uniform(0.1, 0.2, B),
                                        input_torque_Nm=rng.uniform(80, 120, B))
-    p = DynamicsProblem(gs, mesh_tables(gs, batch=B), inputs)
+    p = DynamicsProblem(Stage.build(gs), mesh_tables(Stage.build(gs), batch=B), inputs)
     ref = NumpyDynamics(p)
     q, v = p.q.copy(), p.v.copy()
     dt = 1 / p.mesh_frequency_Hz[0] / 128
@@ -155,10 +157,10 @@ def test_kernel_equals_numpy_reference():
 def test_sample_independent_of_batch():
     gs = load_gearset("chen2023")
     mus = np.array([0.1, 0.16, 0.2])
-    batch = DynamicsProblem(gs, mesh_tables(gs, batch=3), SampleInputs.from_gearset(gs, 3, friction_coefficient=mus))
+    batch = DynamicsProblem(Stage.build(gs), mesh_tables(Stage.build(gs), batch=3), SampleInputs.from_gearset(gs, 3, friction_coefficient=mus))
     rb = batch.run(6, 2, steps_per_period=128)
     for i, mu in enumerate(mus):
-        one = DynamicsProblem(gs, mesh_tables(gs, batch=1), SampleInputs.from_gearset(gs, 1, friction_coefficient=mu))
+        one = DynamicsProblem(Stage.build(gs), mesh_tables(Stage.build(gs), batch=1), SampleInputs.from_gearset(gs, 1, friction_coefficient=mu))
         r1 = one.run(6, 2, steps_per_period=128)
         assert np.array_equal(r1.mean[0], rb.mean[i]) and np.array_equal(r1.max[0], rb.max[i])
         assert np.array_equal(one.q[0], batch.q[i])
@@ -168,7 +170,7 @@ def test_sample_independent_of_batch():
     mu_big = np.random.default_rng(5).uniform(0.1, 0.2, B)
     pos = [0, 1333, B - 1]
     mu_big[pos] = mus
-    big = DynamicsProblem(gs, mesh_tables(gs, batch=B), SampleInputs.from_gearset(gs, B, friction_coefficient=mu_big))
+    big = DynamicsProblem(Stage.build(gs), mesh_tables(Stage.build(gs), batch=B), SampleInputs.from_gearset(gs, B, friction_coefficient=mu_big))
     rbig = big.run(6, 2, steps_per_period=128)
     for i, b in enumerate(pos):
         assert np.array_equal(rbig.mean[b], rb.mean[i]) and np.array_equal(big.q[b], batch.q[i])
@@ -180,7 +182,7 @@ def test_recording_does_not_perturb_the_integration():
     gs = load_gearset("chen2023")
     states = []
     for rec in (0, 1, 3):
-        p = DynamicsProblem(gs, mesh_tables(gs, batch=2), SampleInputs.from_gearset(gs, 2))
+        p = DynamicsProblem(Stage.build(gs), mesh_tables(Stage.build(gs), batch=2), SampleInputs.from_gearset(gs, 2))
         r = p.run(3, rec, steps_per_period=128)
         states.append((p.q.copy(), p.v.copy()))
         assert np.isnan(r.mean).all() == (rec == 0) and np.isfinite(r.mean).all() == (rec > 0)
@@ -193,9 +195,9 @@ def test_in_phase_planets_cancel_sun_forces():
     and the sun barely translates; with sequential phasing it vibrates (Parker & Lin 2004)."""
     inphase = load_gearset("chen2023", ["sun.teeth=24", "planet.teeth=30", "ring.teeth=84", "mesh.friction_coefficient=0"])
     seq = load_gearset("chen2023", ["mesh.friction_coefficient=0"])
-    p_in = DynamicsProblem(inphase)
+    p_in = DynamicsProblem(Stage.build(inphase))
     assert np.allclose(np.diff(p_in.xi0[:4]), 0)  # all s-p meshes in phase
-    p_seq = DynamicsProblem(seq)
+    p_seq = DynamicsProblem(Stage.build(seq))
     gamma = np.mod(np.arange(4) * 25 / 4, 1)
     assert np.allclose(np.mod(p_seq.xi0[0] - p_seq.xi0[:4], p_seq.tables.info[0, 2]) / p_seq.tables.info[0, 2],
                        gamma, atol=1e-12)
@@ -208,7 +210,7 @@ def test_paper_set_converges_in_time_step():
     gs = load_gearset("chen2023")
     out = {}
     for steps in (256, 1024, 2048):
-        r = DynamicsProblem(gs).run(30, 10, steps_per_period=steps)
+        r = DynamicsProblem(Stage.build(gs)).run(30, 10, steps_per_period=steps)
         out[steps] = np.array([r.column(k, s)[0] for k, s in (
             ("dte_sp_0_m", "std"), ("dte_rp_0_m", "std"), ("sun_velocity_x_m_per_s", "std"),
             ("sun_velocity_x_m_per_s", "max"), ("load_sharing_dynamic_0", "std"))])
@@ -221,10 +223,10 @@ def test_paper_set_converges_in_time_step():
 
 
 def test_friction_regularisation_and_load_shaft_do_not_shape_the_statistics():
-    base = DynamicsProblem(load_gearset("chen2023")).run(30, 10)
+    base = DynamicsProblem(Stage.build(load_gearset("chen2023"))).run(30, 10)
     keys = [("dte_sp_0_m", "std"), ("dte_rp_0_m", "std"), ("load_sharing_dynamic_0", "std")]
     for override in ("mesh.friction_velocity_scale_m_per_s=0.0025", "bearings.carrier_torsional_N_per_m=3e6"):
-        r = DynamicsProblem(load_gearset("chen2023", [override])).run(30, 10)
+        r = DynamicsProblem(Stage.build(load_gearset("chen2023", [override]))).run(30, 10)
         for k, s in keys:
             # a few per cent (docs/model.md section 7): bounded at 5 %
             assert r.column(k, s) == pytest.approx(base.column(k, s), rel=0.05), (override, k)
@@ -235,10 +237,12 @@ import sys, numpy as np
 from taichi_wear import backend
 backend.init("cpu", int(sys.argv[1]))
 from taichi_wear.gearset import load_gearset
-from taichi_wear.dynamics.simulate import DynamicsProblem, SampleInputs, mesh_tables
+from taichi_wear.dynamics.simulate import DynamicsProblem, mesh_tables
+from taichi_wear.stage import SampleInputs, Stage
 gs = load_gearset("chen2023")
 mus = np.linspace(0.1, 0.2, 7)
-p = DynamicsProblem(gs, mesh_tables(gs, batch=7), SampleInputs.from_gearset(gs, 7, friction_coefficient=mus))
+stage = Stage.build(gs)
+p = DynamicsProblem(stage, mesh_tables(stage, batch=7), SampleInputs.from_gearset(gs, 7, friction_coefficient=mus))
 r = p.run(4, 2, steps_per_period=128)
 sys.stdout.write(np.concatenate([p.q.ravel(), r.std.ravel()]).tobytes().hex())
 """
@@ -307,8 +311,8 @@ def test_cli_modes_and_dynamics_json(tmp_path):
 
 def test_float32_option_close_to_float64():
     gs = load_gearset("chen2023")
-    r64 = DynamicsProblem(gs).run(20, 10, steps_per_period=128)
-    r32 = DynamicsProblem(gs, precision="f32").run(20, 10, steps_per_period=128)
+    r64 = DynamicsProblem(Stage.build(gs)).run(20, 10, steps_per_period=128)
+    r32 = DynamicsProblem(Stage.build(gs), precision="f32").run(20, 10, steps_per_period=128)
     for k in ("force_sp_0_N", "dte_sp_0_m", "load_sharing_dynamic_0"):
         # float32 carries ~7 digits; integrated over 2560 steps the means agree to 1e-3
         assert r32.column(k) == pytest.approx(r64.column(k), rel=1e-3)

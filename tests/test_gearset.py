@@ -6,6 +6,7 @@ import math
 import pytest
 from typer.testing import CliRunner
 
+from taichi_wear.stage import Stage
 from taichi_wear.cli import app
 from taichi_wear.errors import SpecError
 from taichi_wear.gearset import builtin_gearsets, load_gearset
@@ -65,19 +66,20 @@ BAD = [
 
 @pytest.mark.parametrize("override,key", BAD)
 def test_bad_sets_rejected(override, key):
+    """Refused by the schema (load_gearset) or by the physics check of the stage build."""
     with pytest.raises(SpecError) as exc:
-        load_gearset("chen2023", [override])
+        Stage.build(load_gearset("chen2023", [override]))
     assert exc.value.key == key
 
 
 def test_undercut_and_tip_interference():
     # 14 sun teeth < 17.1 for alpha = 20 deg (undercut)
     with pytest.raises(SpecError, match="undercut"):
-        load_gearset("chen2023", ["sun.teeth=14", "ring.teeth=76", "n_planets=3"])
+        Stage.build(load_gearset("chen2023", ["sun.teeth=14", "ring.teeth=76", "n_planets=3"]))
     # a large ring with a long addendum: the ring tip passes the planet's base tangency
     with pytest.raises(SpecError, match="interference"):
-        load_gearset("chen2023", ["sun.teeth=60", "planet.teeth=22", "ring.teeth=104",
-                                  "addendum_coefficient=1.2"])
+        Stage.build(load_gearset("chen2023", ["sun.teeth=60", "planet.teeth=22", "ring.teeth=104",
+                                              "addendum_coefficient=1.2"]))
 
 
 def test_cli_rejects_with_exit_2_and_writes_nothing(tmp_path):

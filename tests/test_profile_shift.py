@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from taichi_wear.stage import Stage
 from taichi_wear.errors import SpecError
 from taichi_wear.gearset import load_gearset
 from taichi_wear.geometry import (Mesh, PlanetaryGeometry, Tooth, involute, operating_pressure_angle,
@@ -69,8 +70,8 @@ def test_zero_shift_is_the_standard_set_exactly(chen):
     assert geo.sun.tip_radius_m == m * 25 / 2 + 1.0 * m
     zero = load_gearset("chen2023", ["sun.profile_shift_coefficient=0.0", "planet.profile_shift_coefficient=0.0",
                                      "ring.profile_shift_coefficient=0.0"])
-    a, _ = stiffness_report(chen)
-    b, _ = stiffness_report(zero)
+    a, _ = stiffness_report(Stage.build(chen))
+    b, _ = stiffness_report(Stage.build(zero))
     assert a == b
 
 
@@ -83,12 +84,12 @@ def test_tvms_follows_iso6336_with_shift_and_is_continuous_in_x():
     mean by < 0.2 % with no kink (the left and right slopes agree within a factor 2)."""
     ratios = []
     for x in (-0.2, 0.0, 0.2, 0.4):
-        s, _ = stiffness_report(load_gearset("chen2023", [f"sun.profile_shift_coefficient={x}"]))
+        s, _ = stiffness_report(Stage.build(load_gearset("chen2023", [f"sun.profile_shift_coefficient={x}"])))
         ratios.append(s["ratio_to_iso6336_sp"])
     assert max(abs(r - ratios[1]) for r in ratios) < 0.03 * ratios[1]
     k = []
     for x in (-0.005, 0.0, 0.005):
-        s, _ = stiffness_report(load_gearset("chen2023", [f"sun.profile_shift_coefficient={x}"]), n_positions=2000)
+        s, _ = stiffness_report(Stage.build(load_gearset("chen2023", [f"sun.profile_shift_coefficient={x}"])), n_positions=2000)
         k.append(s["mesh_stiffness_sp_N_per_m"]["mean"])
     left, right = k[1] - k[0], k[2] - k[1]
     assert abs(left) < 2e-3 * k[1] and abs(right) < 2e-3 * k[1]
@@ -106,7 +107,7 @@ def test_tvms_follows_iso6336_with_shift_and_is_continuous_in_x():
 ])
 def test_bad_shifts_refused(overrides, key):
     with pytest.raises(SpecError) as e:
-        load_gearset("chen2023", overrides)
+        Stage.build(load_gearset("chen2023", overrides))
     assert e.value.key == key
 
 
@@ -122,7 +123,7 @@ def test_a_positive_sun_shift_lengthens_the_sun_wear_life(chen):
     life = {}
     for name, ov in (("base", []), ("plus", ["sun.profile_shift_coefficient=0.3", "planet.profile_shift_coefficient=0.1"]),
                      ("minus", ["sun.profile_shift_coefficient=-0.2", "planet.profile_shift_coefficient=0.2"])):
-        h = run_coupled(load_gearset("chen2023", ov), settings=st)
+        h = run_coupled(Stage.build(load_gearset("chen2023", ov)), settings=st)
         assert not h.diverged.any() and h.failure_mode[0] == "wear_sun"
         life[name] = h.life_cycles[0]
     # the effects (+70 %, -16 %) are far beyond the coarse grid's error (~5 %, docs/model.md section 10)

@@ -7,12 +7,14 @@ import pandas as pd
 import pytest
 from typer.testing import CliRunner
 
+from taichi_wear.stage import Stage
 from taichi_wear.cli import app
 from taichi_wear.coupled.loop import WearSettings, profiles_frame, run_coupled, stages_frame
-from taichi_wear.dynamics.simulate import SampleInputs
+from taichi_wear.stage import SampleInputs
 from taichi_wear.errors import SpecError
 from taichi_wear.gearset import load_gearset
-from taichi_wear.geometry import PlanetaryGeometry, relief_deviation_m
+from taichi_wear.deviation import relief_deviation_m
+from taichi_wear.geometry import PlanetaryGeometry
 
 runner = CliRunner()
 
@@ -46,9 +48,9 @@ def test_relief_shapes(geo):
 def test_tip_relief_smooths_pair_entry_and_lowers_the_dte_at_its_design_load(chen, geo):
     st = WearSettings(cycle_limit=1.0, max_stages=0, n_profile=161, steps_per_period=512, first_settle_periods=10,
                       record_periods=2)
-    plain = stages_frame(run_coupled(chen, settings=st)).iloc[0]
+    plain = stages_frame(run_coupled(Stage.build(chen), settings=st)).iloc[0]
     relieved_gs = load_gearset("chen2023", design_relief(geo))
-    relieved = stages_frame(run_coupled(relieved_gs, settings=st)).iloc[0]
+    relieved = stages_frame(run_coupled(Stage.build(relieved_gs), settings=st)).iloc[0]
     # measured: DTE std 9.6e-7 -> 2.7e-7 m, s-p force std 129 -> 75 N; a factor 2 is far outside
     # the time-step and grid error (< 1 %, docs/model.md section 10)
     assert relieved["dte_sp_m_std"] < 0.5 * plain["dte_sp_m_std"]
@@ -73,7 +75,7 @@ def test_wear_starts_from_the_relief_and_only_deepens_it(geo):
     gs = load_gearset("chen2023", design_relief(geo, 6e-6))
     st = WearSettings(cycle_limit=3e4, wear_limit_m=3e-6, n_profile=81, steps_per_period=256,
                       first_settle_periods=6, milestones=(1e4,))
-    h = run_coupled(gs, SampleInputs.from_gearset(gs, 1), st)
+    h = run_coupled(Stage.build(gs), SampleInputs.from_gearset(gs, 1), st)
     prof = profiles_frame(h)
     first = prof[prof["stage"] == 0]
     assert (first["wear_m"] == 0).all() and first["relief_m"].max() == pytest.approx(6e-6)
@@ -90,8 +92,8 @@ def test_wear_starts_from_the_relief_and_only_deepens_it(geo):
 def test_sampled_relief_scale_zero_is_the_unmodified_gear_bit_for_bit(chen, geo):
     gs = load_gearset("chen2023", design_relief(geo))
     st = WearSettings(cycle_limit=1e4, wear_limit_m=2e-6, n_profile=41, steps_per_period=256, first_settle_periods=6)
-    h = run_coupled(gs, SampleInputs.from_gearset(gs, 2), st, relief_scale=np.array([0.0, 1.0]))
-    plain = run_coupled(chen, SampleInputs.from_gearset(chen, 1), st)
+    h = run_coupled(Stage.build(gs), SampleInputs.from_gearset(gs, 2, relief_scale=np.array([0.0, 1.0])), st)
+    plain = run_coupled(Stage.build(chen), SampleInputs.from_gearset(chen, 1), st)
     a = stages_frame(h)
     pd.testing.assert_frame_equal(a[a["sample"] == 0].reset_index(drop=True), stages_frame(plain), check_exact=True)
     assert not a[a["sample"] == 1]["dte_sp_m_std"].equals(stages_frame(plain)["dte_sp_m_std"])

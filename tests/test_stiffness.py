@@ -11,7 +11,8 @@ from taichi_wear.geometry import N_FLANKS
 from taichi_wear.stiffness import iso6336, sainsot
 from taichi_wear.stiffness.reference import tooth_compliances
 from taichi_wear.stiffness.tooth import (P_ROOT_LEN, gauss_legendre, tooth_parameters)
-from taichi_wear.stiffness.tvms import flank_grid, mesh_stiffness
+from taichi_wear.deviation import flank_grid
+from taichi_wear.stiffness.tvms import mesh_stiffness
 
 N_PROF = 41
 
@@ -31,8 +32,8 @@ def uniform_wear(depth_m, n=1):
 @pytest.mark.parametrize("mesh", ["sp", "rp"])
 def test_kernel_equals_reference_every_term(geo, chen, rng, mesh):
     wear = np.concatenate([np.zeros((1, N_FLANKS, N_PROF)), random_wear(rng, 5)])
-    a = mesh_stiffness(geo, chen.material, mesh, wear, n_positions=60, backend="taichi")
-    b = mesh_stiffness(geo, chen.material, mesh, wear, n_positions=60, backend="numpy")
+    a = mesh_stiffness(geo, chen.material, mesh, wear, n_positions=60)
+    b = mesh_stiffness(geo, chen.material, mesh, wear, n_positions=60, oracle=tooth_compliances)
     ca, cb = a.compliance_m_per_N, b.compliance_m_per_N
     nonzero = cb != 0  # the ring has no fillet-foundation term (rigid rim)
     # float64, same operations in a different order: 1e-9 relative is ~1e6 ulp of margin

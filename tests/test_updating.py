@@ -302,8 +302,9 @@ BAD_OBS = [
 ]
 
 
-@pytest.mark.parametrize("old,new,key", BAD_OBS)
-def test_bad_observation_files_refused_before_anything_is_written(prior_run, tmp_path, old, new, key):
+def refused_observation_file(prior_run, tmp_path, old: str, new: str) -> str:
+    """The one error line of an update with ``old`` replaced by ``new`` in the observation
+    file (exit 2, nothing written)."""
     root, _ = prior_run
     text = OBS.format(value=1.0)
     assert old in text
@@ -313,8 +314,14 @@ def test_bad_observation_files_refused_before_anything_is_written(prior_run, tmp
     r = runner.invoke(app, ["update", str(root / "out" / "prior"), str(bad), "--out", str(out)])
     assert r.exit_code == 2, r.output
     lines = [ln for ln in r.output.splitlines() if ln.strip()]
-    assert len(lines) == 1 and key in lines[0], r.output
+    assert len(lines) == 1 and lines[0].startswith("error: "), r.output
     assert not out.exists() or not any(out.iterdir())
+    return lines[0]
+
+
+@pytest.mark.parametrize("old,new,key", BAD_OBS)
+def test_bad_observation_files_refused_before_anything_is_written(prior_run, tmp_path, old, new, key):
+    assert key in refused_observation_file(prior_run, tmp_path, old, new)
 
 
 def test_min_ess_above_the_particles_refused(prior_run, tmp_path):

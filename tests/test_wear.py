@@ -6,9 +6,10 @@ import math
 import numpy as np
 import pytest
 
+from taichi_wear.stage import SampleInputs, Stage
 from taichi_wear.coupled import reproduce as R
 from taichi_wear.gearset import load_gearset
-from taichi_wear.stiffness.tvms import flank_grid
+from taichi_wear.deviation import flank_grid
 from taichi_wear.wear import archard
 from taichi_wear.coupled.loop import WearSettings, run_coupled, stages_frame
 from taichi_wear.wear.archard import wear_per_pass
@@ -92,11 +93,11 @@ def test_contact_integrals_converge_with_time_step(geo):
 def paper_runs():
     """The paper's set to 8e4 cycles: all flanks, sun only, and without friction."""
     gs = load_gearset("chen2023")
-    base = run_coupled(gs, settings=WearSettings(cycle_limit=8e4))
+    base = run_coupled(Stage.build(gs), settings=WearSettings(cycle_limit=8e4))
     return {
         "base": base,
-        "sun_only": run_coupled(gs, settings=WearSettings(cycle_limit=8e4, sun_only=True)),
-        "no_friction": run_coupled(load_gearset("chen2023", ["mesh.friction_coefficient=0"]),
+        "sun_only": run_coupled(Stage.build(gs), SampleInputs.from_gearset(gs, sun_only=1.0), WearSettings(cycle_limit=8e4)),
+        "no_friction": run_coupled(Stage.build(load_gearset("chen2023", ["mesh.friction_coefficient=0"])),
                                    settings=WearSettings(cycle_limit=8e4)),
     }
 
@@ -111,7 +112,7 @@ def test_wear_never_negative_never_decreases(paper_runs):
 
 def test_stage_length_convergence(paper_runs):
     gs = load_gearset("chen2023")
-    half = run_coupled(gs, settings=WearSettings(cycle_limit=8e4, max_increment_m=0.5e-6))
+    half = run_coupled(Stage.build(gs), settings=WearSettings(cycle_limit=8e4, max_increment_m=0.5e-6))
     w1, w2 = paper_runs["base"].profiles_m[-1], half.profiles_m[-1]
     # halving the stage length moves the maximum wear of every flank by < 2 % at 8e4
     rel = np.abs(w2.max(-1) / w1.max(-1) - 1)
@@ -129,7 +130,7 @@ def test_paper_trends(paper_runs, geo):
     j = np.argmin(final[0])
     # wear at a point is the mean over the contact passing it, so the minimum is defined to
     # the width of the contact: 2 a r_b / rho in roll at the pitch point (0.29 mm here)
-    width = R.contact_width_at_pitch_roll_m(load_gearset("chen2023"))
+    width = R.contact_width_at_pitch_roll_m(Stage.build(load_gearset("chen2023")))
     assert 0.2e-3 < width < 0.4e-3
     assert abs(roll[j] - pitch) <= width and final[0, j] > 0
     # planet and ring wear are not negligible by 8e4 (> 5 % of the sun's)
@@ -162,7 +163,7 @@ def test_variants_against_paper(paper_runs):
 
 def test_batch_of_256_runs_and_samples_are_independent():
     gs = load_gearset("chen2023")
-    from taichi_wear.dynamics.simulate import SampleInputs
+    from taichi_wear.stage import SampleInputs
 
     rng = np.random.default_rng(7)
     B = 256
@@ -171,10 +172,10 @@ def test_batch_of_256_runs_and_samples_are_independent():
     fast = WearSettings(cycle_limit=8e4, max_increment_m=2e-6, steps_per_period=128, n_profile=41,
                         first_settle_periods=10, settle_periods=3, record_periods=2)
     inputs = SampleInputs.from_gearset(gs, B, wear_coefficient_m2_per_N=k, friction_coefficient=mu)
-    h = run_coupled(gs, inputs, fast)
+    h = run_coupled(Stage.build(gs), inputs, fast)
     assert np.allclose(h.end_cycles, 8e4)
     for i in (3, 200):
-        one = run_coupled(gs, SampleInputs.from_gearset(gs, 1, wear_coefficient_m2_per_N=k[i],
+        one = run_coupled(Stage.build(gs), SampleInputs.from_gearset(gs, 1, wear_coefficient_m2_per_N=k[i],
                                                         friction_coefficient=mu[i]), fast)
         assert len(one.profiles_m) <= len(h.profiles_m)
         assert np.array_equal(one.profiles_m[-1][0], h.profiles_m[-1][i])
@@ -185,7 +186,8 @@ def test_reproduction_verdicts_are_computed(paper_runs):
     tests above hold are reproduced, and a regression in a number flips its verdict."""
     from taichi_wear.coupled import reproduce as R
 
-    study = {"all flanks, friction": (paper_runs["base"], stages_frame(paper_runs["base"])),
+    study = {"stage": Stage.build(load_gearset("chen2023")),
+             "all flanks, friction": (paper_runs["base"], stages_frame(paper_runs["base"])),
              "sun only, friction": (paper_runs["sun_only"], stages_frame(paper_runs["sun_only"])),
              "all flanks, no friction": (paper_runs["no_friction"], stages_frame(paper_runs["no_friction"]))}
     m = R.metrics(study)
@@ -215,7 +217,7 @@ def test_contact_averaged_deviation_is_exact_and_well_posed():
     profile (checked against brute-force quadrature); uniform wear is seen as it is; and a
     profile refined under the contact width gives the same mean (the point value would not)."""
     from taichi_wear.layouts import FlankGrid
-    from taichi_wear.wear.archard import contact_averaged_deviation_m
+    from taichi_wear.deviation import contact_averaged_deviation_m
 
     rng = np.random.default_rng(0)
     x0, dx, n = 1e-3, 1e-4, 41

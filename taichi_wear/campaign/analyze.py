@@ -68,12 +68,13 @@ def uncensored_output(ok: pd.DataFrame) -> tuple[str, np.ndarray] | None:
     return None
 
 
-def sobol_analysis(samples: pd.DataFrame, spec: dict, confidence: float) -> dict:
+def sobol_analysis(samples: pd.DataFrame, spec, confidence: float) -> dict:
+    """Sobol indices of a Saltelli campaign (``spec`` its :class:`CampaignSpec`)."""
     from .sobol import sobol_from_design
-    from .spec import drawn_inputs, parse_spec
+    from .spec import drawn_inputs
 
-    drawn = drawn_inputs(parse_spec(spec))
-    if spec["sampling"] != "saltelli":
+    drawn = drawn_inputs(spec)
+    if spec.sampling != "saltelli":
         return {"note": "the campaign was not sampled with sampling = \"saltelli\": no Sobol indices"}
     if (samples["status"] != "ok").any():
         return {"note": "diverged samples break the Saltelli design: no Sobol indices"}
@@ -103,7 +104,8 @@ def analyze(directory, plots: bool = True) -> dict:
     from .design import independent_draws
     from .spec import parse_spec
 
-    ok = independent_draws(ok, parse_spec(spec))
+    parsed = parse_spec(spec)  # the schema only: no gear set, no Taichi
+    ok = independent_draws(ok, parsed)
     res = lifelib.life_analysis(ok["life_cycles"], ok["censored"], design=ok, inputs=inputs)
     res["samples_used"] = int(len(ok))
     hours_per_cycle = float((ok["life_hours"] / ok["life_cycles"]).iloc[0])
@@ -113,7 +115,7 @@ def analyze(directory, plots: bool = True) -> dict:
                "life": res,
                "failure_modes": {str(k): int(v) for k, v in ok.loc[~ok["censored"], "failure_mode"].value_counts().items()},
                "sensitivity": {"spearman": lifelib.sensitivity(ok, inputs),
-                               "sobol": sobol_analysis(samples, spec, res["confidence"])}}
+                               "sobol": sobol_analysis(samples, parsed, res["confidence"])}}
     figures = _plots(d, ok, res, stages, spec) if plots else []
     summary = json_safe(summary)
     summary["figures"] = [p.name for p in figures]

@@ -11,6 +11,8 @@ import pandas as pd
 from scipy import stats
 from scipy.stats import qmc
 
+from ..errors import SpecError
+from ..stage import SAMPLED_INPUTS
 from .spec import CampaignSpec, drawn_inputs
 
 
@@ -96,3 +98,16 @@ def independent_draws(samples: pd.DataFrame, spec: CampaignSpec) -> pd.DataFrame
 
     n = base_size(spec.samples, len(drawn_inputs(spec)))
     return samples[samples["sample_id"] < 2 * n]
+
+
+def check_drawn_values(spec: CampaignSpec) -> None:
+    """Every drawn value must lie in its input's physical range too: an unbounded
+    distribution (normal, lognormal) can reach outside it in the tails."""
+    design = build_design(spec)
+    for key in spec.inputs:
+        rng = SAMPLED_INPUTS[key]
+        bad = ~design[key].map(rng.ok)
+        if bad.any():
+            v = float(design.loc[bad, key].iloc[0])
+            raise SpecError(f"inputs.{key}", v, f"a drawn value (sample {int(design.loc[bad, 'sample_id'].iloc[0])}) "
+                            f"lies {rng.message()}; narrow or truncate the distribution")

@@ -27,8 +27,8 @@ import pandas as pd
 
 from ..errors import SpecError
 from ..geometry import FLANK_NAMES
-from .design import build_design
-from .spec import LOOP_KEYS, CampaignSpec, gearset_of, parse_spec
+from .design import build_design, check_drawn_values
+from .spec import CampaignSpec, gearset_key, gearset_of, parse_spec
 
 
 def resolved(spec: CampaignSpec) -> dict:
@@ -72,25 +72,51 @@ def _settings(spec: CampaignSpec):
         milestones=tuple(m for m in spec.outputs.milestones if m < life.cycle_limit))
 
 
+def stage_of(spec: CampaignSpec):
+    """The campaign's :class:`~taichi_wear.stage.Stage` (its gear set's physics check; a
+    SpecError names the spec key)."""
+    from ..stage import Stage
+
+    gs = gearset_of(spec)
+    try:
+        return Stage.build(gs)
+    except SpecError as exc:
+        raise SpecError(gearset_key(exc.key), exc.value, exc.reason) from None
+
+
+def check_campaign(spec: CampaignSpec):
+    """The physics check of a campaign, run once when it opens, before anything is written:
+    the stage builds, a sampled relief scale has a relief to scale, RK4 is stable at the
+    slowest operating point, and every value the distributions draw lies in its input's
+    physical range.  Returns the stage."""
+    from ..dynamics.simulate import check_stable_steps
+
+    stage = stage_of(spec)
+    if "relief_scale" in spec.inputs and not stage.has_relief:
+        raise SpecError("inputs.relief_scale", spec.inputs["relief_scale"].distribution,
+                        "the gear set has no profile modifications to scale ([modifications] in the gear set)")
+    slowest = min(b.speed_rpm for b in spec.duty.bin) if spec.duty is not None else None
+    check_stable_steps(stage, spec.simulation.steps_per_period, "simulation.steps_per_period", speed_rpm=slowest)
+    check_drawn_values(spec)
+    return stage
+
+
 def run_shard(resolved_spec: dict, shard: int, arch: str = "cpu", progress=None):
     """Run shard ``shard``: (samples, stages, profiles or None, timings) DataFrames/dict."""
-    from ..dynamics.simulate import SampleInputs
     from ..coupled.loop import profiles_frame, run_coupled, stages_frame
+    from ..stage import SampleInputs
 
     spec = parse_spec(resolved_spec)
-    gs = gearset_of(spec)
+    stage = stage_of(spec)
     lo, hi = shard_bounds(spec)[shard]
     design = build_design(spec).iloc[lo:hi].reset_index(drop=True)
     B = len(design)
-    sampled = {k: design[k].to_numpy() for k in spec.inputs if k not in LOOP_KEYS}
-    inputs = SampleInputs.from_gearset(gs, B, **sampled)
-    sun_only = design["sun_only"].to_numpy() > 0.5 if "sun_only" in design else None
-    relief_scale = design["relief_scale"].to_numpy() if "relief_scale" in design else None
+    inputs = SampleInputs.from_gearset(stage.gearset, B, **{k: design[k].to_numpy() for k in spec.inputs})
     timings: dict = {}
     t0 = time.perf_counter()
     duty = spec.duty.cycle() if spec.duty is not None else None
-    hist = run_coupled(gs, inputs, _settings(spec), precision=spec.simulation.precision, arch=arch,
-                       progress=progress, timings=timings, sun_only=sun_only, duty=duty, relief_scale=relief_scale)
+    hist = run_coupled(stage, inputs, _settings(spec), precision=spec.simulation.precision, arch=arch,
+                       progress=progress, timings=timings, duty=duty)
     timings["wall_s"] = time.perf_counter() - t0
     stages = stages_frame(hist)
     stages.insert(0, "sample_id", design["sample_id"].to_numpy()[stages["sample"].to_numpy()])
@@ -200,11 +226,12 @@ class ResultSet:
 class ResultSetLock:
     """One writer at a time per result set: an exclusive ``flock`` on ``OUT/.<name>.lock``.
     The kernel releases it when the holder exits or is killed, so a crash never leaves a
-    lock behind to block ``--resume``."""
+    lock behind to block ``--resume``.  ``what`` names the writer in the refusal."""
 
-    def __init__(self, rs: ResultSet):
+    def __init__(self, rs: ResultSet, what: str = "campaign"):
         self.path = rs.lock_file
         self.rs = rs
+        self.what = what
         self.fd = None
 
     def __enter__(self):
@@ -217,7 +244,7 @@ class ResultSetLock:
         except BlockingIOError:
             holder = os.read(fd, 64).decode(errors="replace").strip() or "?"
             os.close(fd)
-            raise SpecError("out_root", str(self.rs.dir), f"another taichi-wear campaign (pid {holder}) is writing "
+            raise SpecError("out_root", str(self.rs.dir), f"another taichi-wear {self.what} (pid {holder}) is writing "
                             "this result set; wait for it to finish or choose another output") from None
         os.ftruncate(fd, 0)
         os.write(fd, str(os.getpid()).encode())
@@ -230,6 +257,44 @@ class ResultSetLock:
         fcntl.flock(self.fd, fcntl.LOCK_UN)
         os.close(self.fd)
         self.fd = None
+
+
+def start_or_resume(rs: ResultSet, record_name: str, record: dict, hash_key: str, resume: bool, overwrite: bool,
+                    what: str, owned_by=()) -> bool:
+    """The life cycle of a result set, for every kind (campaigns, posteriors): create it and
+    write its record (``record_name``, the JSON that ``--resume`` checks), or with
+    ``overwrite`` replace a result set of this kind (one holding ``record_name`` or a file of
+    ``owned_by``; anything else is refused, never deleted), or with ``resume`` go on with the
+    one whose record has the same ``record[hash_key]``.  Call it holding the
+    :class:`ResultSetLock`.  Returns whether an existing result set is resumed."""
+    from ..io import atomic_path
+
+    if resume and overwrite:
+        raise SpecError("resume", True, "cannot be combined with --overwrite")
+    if rs.dir.exists() and not rs.dir.is_dir():
+        raise SpecError("out_root", str(rs.dir), "exists and is not a directory")
+    if rs.dir.is_dir():
+        rs.remove_temporaries()  # a writer killed while writing its record leaves only its temporary
+    exists = rs.dir.exists() and any(rs.dir.iterdir())
+    if exists and overwrite:
+        if not any((rs.dir / f).is_file() for f in (record_name, *owned_by)):
+            raise SpecError("overwrite", str(rs.dir), f"not a taichi-wear {what} result set; refusing to delete it")
+        shutil.rmtree(rs.dir)
+        exists = False
+    if exists and not resume:
+        raise SpecError("out_root", str(rs.dir), "holds a result set already; pass --resume or --overwrite")
+    if exists:
+        try:
+            old = json.loads((rs.dir / record_name).read_text())
+        except (OSError, ValueError):
+            raise SpecError("resume", str(rs.dir), f"no readable {record_name}: not resumable, use --overwrite") from None
+        if old.get(hash_key) != record[hash_key]:
+            raise SpecError("resume", str(rs.dir), f"the {what} differs from the interrupted one (its inputs or settings)")
+        return True
+    rs.dir.mkdir(parents=True, exist_ok=True)
+    with atomic_path(rs.dir / record_name) as tmp:
+        tmp.write_text(json.dumps(record, indent=2))
+    return False
 
 
 def _meta(res: dict, extra: dict | None = None) -> dict:
@@ -261,40 +326,13 @@ def _check_output_root(out_root) -> Path:
 
 def prepare(spec: CampaignSpec, spec_text: str, out_root, resume: bool, overwrite: bool,
             rs: ResultSet | None = None) -> tuple[ResultSet, dict]:
-    """Check the output directory against ``resume`` / ``overwrite`` and record the spec.
-    Call it holding the result set's :class:`ResultSetLock`."""
-    from ..io import atomic_path
-
+    """Check the output directory against ``resume`` / ``overwrite`` and record the spec
+    (``campaign.json``, :func:`start_or_resume`).  Call it holding the result set's
+    :class:`ResultSetLock`."""
     res = resolved(spec)
     rs = rs or ResultSet(_check_output_root(out_root), spec.name)
-    if resume and overwrite:
-        raise SpecError("resume", True, "cannot be combined with --overwrite")
-    if rs.dir.exists() and not rs.dir.is_dir():
-        raise SpecError("out_root", str(rs.dir), "exists and is not a directory")
-    if rs.dir.is_dir():
-        rs.remove_temporaries()  # a writer killed while writing campaign.json leaves only its temporary
-    exists = rs.dir.exists() and any(rs.dir.iterdir())
-    if exists and overwrite:
-        if not ((rs.dir / "campaign.json").exists() or (rs.dir / "manifest.json").exists()):
-            raise SpecError("overwrite", str(rs.dir), "not a taichi-wear result set; refusing to delete it")
-        shutil.rmtree(rs.dir)
-        exists = False
-    if exists and not resume:
-        raise SpecError("out_root", str(rs.dir), "holds a result set already; pass --resume or --overwrite")
-    if resume and exists:
-        rec = rs.dir / "campaign.json"
-        if not rec.exists():
-            raise SpecError("resume", str(rs.dir), "no campaign.json: not a taichi-wear result set")
-        try:
-            old = json.loads(rec.read_text())
-        except ValueError:
-            raise SpecError("resume", str(rec), "campaign.json is unreadable: not resumable, use --overwrite") from None
-        if old.get("spec_hash") != spec_hash(res):
-            raise SpecError("resume", str(rs.dir), "the spec differs from the interrupted run's")
-        return rs, res
-    rs.dir.mkdir(parents=True, exist_ok=True)
-    with atomic_path(rs.dir / "campaign.json") as tmp:
-        tmp.write_text(json.dumps({"spec_hash": spec_hash(res), "spec_resolved": res, "spec_given": spec_text}, indent=2))
+    record = {"spec_hash": spec_hash(res), "spec_resolved": res, "spec_given": spec_text}
+    start_or_resume(rs, "campaign.json", record, "spec_hash", resume, overwrite, "campaign", owned_by=("manifest.json",))
     return rs, res
 
 
@@ -307,7 +345,8 @@ def finish(rs: ResultSet, res: dict, spec_text: str, arch: str, shard_info: list
     """Combine the shard sample files into samples.parquet, then write the manifest."""
     from ..io import atomic_path, write_parquet
 
-    n = len(shard_bounds(parse_spec(res)))
+    spec = parse_spec(res)
+    n = len(shard_bounds(spec))
     parts = [pd.read_parquet(rs.shard_file(i)) for i in range(n)]
     samples = pd.concat(parts, ignore_index=True).sort_values("sample_id", kind="stable").reset_index(drop=True)
     write_parquet(samples, rs.dir / "samples.parquet", _meta(res))
@@ -315,7 +354,7 @@ def finish(rs: ResultSet, res: dict, spec_text: str, arch: str, shard_info: list
                 "spec_hash": spec_hash(res), "versions": versions(), "seed": res["seed"], "arch": arch,
                 "samples": res["samples"], "wall_s": wall_s, "shards": shard_info,
                 "failed": int((~samples["censored"]).sum()), "diverged": int((samples["status"] != "ok").sum()),
-                "fitted_inputs": fitted_inputs(parse_spec(res))}
+                "fitted_inputs": fitted_inputs(spec)}
     with atomic_path(rs.dir / "manifest.json") as tmp:
         tmp.write_text(json.dumps(manifest, indent=2))
     return manifest
@@ -385,12 +424,14 @@ class Campaign:
 @contextlib.contextmanager
 def open_campaign(spec: CampaignSpec, spec_text: str, out_root="results", resume: bool = False,
                   overwrite: bool = False):
-    """Lock the result set ``out_root/<name>/``, check it against ``resume`` / ``overwrite``
-    and record the spec (every refusal before any work starts), and yield a
+    """Check the campaign's physics (:func:`check_campaign`), lock the result set
+    ``out_root/<name>/``, check it against ``resume`` / ``overwrite`` and record the spec
+    (every refusal before any work starts), and yield a
     :class:`Campaign` to execute; the lock is held until the block ends."""
     rs = ResultSet(_check_output_root(out_root), spec.name)
     if resume and overwrite:
         raise SpecError("resume", True, "cannot be combined with --overwrite")
+    check_campaign(spec)  # the physics, once, before anything is written
     with ResultSetLock(rs):
         rs, res = prepare(spec, spec_text, out_root, resume, overwrite, rs=rs)
         yield Campaign(spec, spec_text, rs, res)

@@ -26,7 +26,7 @@ CYCLE_LIMIT = 3e5         # long enough for every study sample to reach the limi
 
 def study_inputs(gs):
     """16 samples: every Table 3 wear coefficient at friction 0.10 and 0.20."""
-    from ..dynamics.simulate import SampleInputs
+    from ..stage import SampleInputs
 
     k = np.array(list(TABLE3_WEAR_COEFFICIENT_M2_PER_N.values()))
     kk, mm = np.meshgrid(k, STUDY_FRICTION, indexing="ij")
@@ -55,9 +55,9 @@ def refinements(base: WearSettings) -> dict[str, WearSettings]:
     return out
 
 
-def _run(gs, inputs, settings: WearSettings) -> dict:
+def _run(stage, inputs, settings: WearSettings) -> dict:
     t = time.perf_counter()
-    h = run_coupled(gs, inputs, settings)
+    h = run_coupled(stage, inputs, settings)
     wall = time.perf_counter() - t
     st = stages_frame(h)
     last = st.sort_values("cycles").groupby("sample").tail(1).set_index("sample").sort_index()  # at end of life
@@ -80,14 +80,14 @@ def _compare(ref: dict, run: dict) -> dict:
             "profile_max": float(np.nanmax(prof)), "dte_sp_std_max": float(np.nanmax(np.abs(run["dte_sp_std"] / ref["dte_sp_std"] - 1)))}
 
 
-def convergence_study(gs, base: WearSettings | None = None, reference: WearSettings | None = None) -> dict:
+def convergence_study(stage, base: WearSettings | None = None, reference: WearSettings | None = None) -> dict:
     """Refine every setting of ``base`` alone and together; with ``reference`` (a converged
     base) also compare the base's answers to it."""
     base = base or WearSettings()
     base = replace(base, wear_limit_m=WEAR_LIMIT_M, cycle_limit=CYCLE_LIMIT)
-    inputs = study_inputs(gs)
-    run_coupled(gs, inputs, replace(base, cycle_limit=1.0, max_stages=1))  # compile outside the timings
-    runs = {name: _run(gs, inputs, s) for name, s in refinements(base).items()}
+    inputs = study_inputs(stage.gearset)
+    run_coupled(stage, inputs, replace(base, cycle_limit=1.0, max_stages=1))  # compile outside the timings
+    runs = {name: _run(stage, inputs, s) for name, s in refinements(base).items()}
     ref = runs["base"]
     out = {"samples": int(len(ref["life"])), "wear_limit_m": WEAR_LIMIT_M, "cycle_limit": CYCLE_LIMIT,
            "base": _settings_dict(base), "life_base": ref["life"].tolist(), "rows": []}
@@ -99,7 +99,7 @@ def convergence_study(gs, base: WearSettings | None = None, reference: WearSetti
         out["rows"].append(row)
     if reference is not None:
         reference = replace(reference, wear_limit_m=WEAR_LIMIT_M, cycle_limit=CYCLE_LIMIT)
-        conv = _run(gs, inputs, reference)
+        conv = _run(stage, inputs, reference)
         out["reference"] = {"settings": _settings_dict(reference), "wall_s": conv["wall_s"],
                             "life": conv["life"].tolist(), **_compare(conv, ref)}
     return out

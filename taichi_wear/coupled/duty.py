@@ -16,24 +16,25 @@ from dataclasses import dataclass
 from typing import Annotated, Literal
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, model_validator
+from pydantic import Field, model_validator
 
 from .. import limits as L
+from ..choices import DUTY_BASES
+from ..config import Strict, read_toml, validate
+from ..errors import SpecError
 
 FRACTION_SUM_TOLERANCE = 1e-6  # fractions read from a table with 6-7 significant digits
+# bins of one spectrum: each is a batched dynamic run per stage; ISO 6336-6 load spectra have ~10-30 levels
+MAX_BINS = 64
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
-
-
-class DutyBin(_Strict):
+class DutyBin(Strict):
     torque_Nm: L.INPUT_TORQUE_NM.float_type   # sun input torque of the bin [N m]
     speed_rpm: L.INPUT_SPEED_RPM.float_type   # sun input speed of the bin [rpm]
     fraction: Annotated[float, Field(gt=0, le=1)]  # share of time or of sun revolutions
 
 
-class DutyTable(_Strict):
+class DutyTable(Strict):
     """The ``[duty]`` table of a campaign spec or of ``simulate --duty``::
 
         [duty]
@@ -44,8 +45,8 @@ class DutyTable(_Strict):
         fraction = 0.6
     """
 
-    basis: Literal["time", "cycles"] = "time"
-    bin: Annotated[list[DutyBin], Field(min_length=1, max_length=64)]
+    basis: Literal[DUTY_BASES] = "time"
+    bin: Annotated[list[DutyBin], Field(min_length=1, max_length=MAX_BINS)]
 
     @model_validator(mode="after")
     def _sum_to_one(self):
@@ -89,28 +90,12 @@ class DutyCycle:
 
 
 def load_duty(path) -> DutyTable:
-    """The ``[duty]`` table of a TOML file (a campaign spec or a file of its own)."""
-    import tomllib
-    from pathlib import Path
-
-    from pydantic import ValidationError
-
-    from ..errors import SpecError
-
-    path = Path(path)
-    if not path.is_file():
-        raise SpecError("--duty", str(path), "no such file")
-    try:
-        data = tomllib.loads(path.read_text())
-    except (UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise SpecError("--duty", str(path), f"not a readable TOML file ({type(exc).__name__})") from None
+    """The ``[duty]`` table of a TOML file (a campaign spec or a file of its own); errors name
+    the key ``duty`` (the file) or ``duty.<key>``."""
+    data, _ = read_toml(path, "duty")
     if not isinstance(data.get("duty"), dict):
-        raise SpecError("--duty", str(path), "has no [duty] table")
-    try:
-        return DutyTable.model_validate(data["duty"])
-    except ValidationError as err:
-        e = err.errors()[0]
-        key = "duty." + ".".join(str(p) for p in e["loc"]) if e["loc"] else "duty"
-        reason = {"extra_forbidden": "unknown key", "missing": "missing required key"}.get(
-            e["type"], e["msg"].removeprefix("Value error, "))
-        raise SpecError(key, e.get("input") if e["type"] != "missing" else None, reason) from None
+        raise SpecError("duty", str(path), "has no [duty] table")
+    if isinstance(data["duty"].get("bin"), list) and len(data["duty"]["bin"]) > MAX_BINS:
+        raise SpecError("duty.bin", data["duty"]["bin"], f"at most {MAX_BINS} bins (a load spectrum of ISO 6336-6 "
+                        "has some tens of levels; merge neighbouring bins)")
+    return validate(DutyTable, data["duty"], prefix="duty", root="duty")

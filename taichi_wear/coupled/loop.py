@@ -19,13 +19,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..choices import STAGE_UPDATES, WEAR_MODELS
 from ..geometry import FLANK_NAMES, N_FLANKS, PlanetaryGeometry
+from ..stage import SampleInputs, Stage
 from ..stiffness.load_sharing import solve_deflection
-from ..wear import archard
-from ..wear.archard import WEAR_MODELS, wear_per_pass
+from ..wear.archard import wear_per_pass
 
 
-STAGE_UPDATES = ("euler", "ab2")
 # RK4 steps per mesh period of the coupled loop (the dynamics alone: simulate.DEFAULT_STEPS_PER_PERIOD):
 # pair entry and exit are jumps inside a step, so RK4 is first order there and the life needs
 # 1024 steps to stay within 0.1 % of 2048 (docs/model.md section 10)
@@ -60,7 +60,6 @@ class WearSettings:
     docs/model.md section 7)."""
 
     wear_model: str = "improved"      # improved (paper), classic (peak pressure), integral (int k p |v| dt)
-    sun_only: bool = False            # wear the sun alone (paper Figs. 11-12)
     cycle_limit: float = 8e4          # sun revolutions
     wear_limit_m: float | None = None  # stop a sample when any flank point reaches it
     # Resolution: chosen by the convergence study (`taichi-wear converge`, docs/model.md
@@ -137,20 +136,19 @@ class _OperatingGroup:
     """The samples at the duty bins of one speed: one batched dynamic run per stage, its rows
     sample-major (row = sample x bins + bin).  Without a duty cycle, the samples themselves."""
 
-    def __init__(self, gs, geo, inputs, duty, bins: list[int]):
-        from dataclasses import fields
+    def __init__(self, stage: Stage, inputs: SampleInputs, duty, bins: list[int]):
+        from dataclasses import replace
 
         self.bins, self.nj = bins, len(bins)
-        B = len(inputs.input_torque_Nm)
+        B = len(inputs)
         if duty is None:
             self.inputs, self.weights = inputs, None
         else:
-            rows = {f.name: np.repeat(getattr(inputs, f.name), self.nj) for f in fields(inputs)}
-            rows["input_torque_Nm"] = np.tile(np.array([duty.torque_Nm[j] for j in bins]), B)
-            rows["input_speed_rpm"] = np.full(B * self.nj, duty.speed_rpm[bins[0]])
-            self.inputs = type(inputs)(**rows)
+            self.inputs = replace(inputs.repeat(self.nj),
+                                  input_torque_Nm=np.tile(np.array([duty.torque_Nm[j] for j in bins]), B),
+                                  input_speed_rpm=np.full(B * self.nj, duty.speed_rpm[bins[0]]))
             self.weights = np.array([duty.cycle_fraction[j] for j in bins])
-        self.force = geo.nominal_planet_load_N(1.0) * self.inputs.input_torque_Nm
+        self.force = stage.planet_load_N_per_Nm * self.inputs.input_torque_Nm
         self.prob = self.q_ref = self.res = self.tables = None
 
     def rows(self, per_sample: np.ndarray) -> np.ndarray:
@@ -158,54 +156,54 @@ class _OperatingGroup:
         return per_sample if self.nj == 1 and self.weights is None else np.repeat(per_sample, self.nj, axis=0)
 
 
-def run_coupled(gs, inputs=None, settings: WearSettings = WearSettings(), batch: int = 1,
-                precision: str = "f64", arch: str = "cpu", progress=None, timings: dict | None = None,
-                sun_only: np.ndarray | None = None, duty=None, relief_scale: np.ndarray | None = None) -> WearHistory:
-    """Run the coupled loop for a batch sharing one involute gear set.
+def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: WearSettings = WearSettings(),
+                batch: int = 1, precision: str = "f64", arch: str = "cpu", progress=None, timings: dict | None = None,
+                duty=None) -> WearHistory:
+    """Run the coupled loop for a batch sharing one involute stage.
 
-    ``inputs``: :class:`SampleInputs` (per-sample friction, wear coefficient, torque, ...);
-    ``sun_only`` [B] bool overrides ``settings.sun_only`` per sample;
-    the gear set's profile modifications (``gs.modifications``, tip and root relief) are
+    ``inputs``: :class:`~taichi_wear.stage.SampleInputs`, every per-sample input (friction,
+    wear coefficient, torque, ``sun_only``: the sun alone wears, ``relief_scale``); default
+    the gear set's values for ``batch`` samples.
+    The gear set's profile modifications (tip and root relief, ``Stage.relief_m``) are
     an initial profile deviation that wear adds to, in the load sharing, the TVMS and the
-    contact (docs/model.md section 6), each sample's scaled by ``relief_scale`` [B]
-    (manufacturing scatter; default 1); the wear limits apply to wear alone;
+    contact (docs/model.md section 6), each sample's scaled by its ``relief_scale``
+    (manufacturing scatter); the wear limits apply to wear alone;
     ``duty``: a :class:`taichi_wear.coupled.duty.DutyCycle` (its bins' torque and speed
     replace the inputs'): each stage runs every bin at the current profiles and advances
     wear by the cycle-weighted sum of their rates;
-    ``progress(stage, cycles[B], active[B])`` is called after every stage; ``timings``
+    ``progress(k, cycles[B], active[B])`` is called after every wear stage k; ``timings``
     collects wall time per part (stiffness, dynamics, wear).  A sample whose state turns
     non-finite or runs away is marked diverged and frozen; the others go on.
     """
     import time
 
-    from ..dynamics.simulate import DynamicsProblem, SampleInputs, mesh_tables
+    from ..dynamics.simulate import DynamicsProblem, mesh_tables
 
-    if gs.kind != "involute":
+    if not isinstance(stage, Stage):
+        raise TypeError("run_coupled takes a Stage: Stage.build(gearset)")
+    if not stage.involute:
         raise ValueError("kind = 'lumped': wear needs tooth geometry")
+    gs, geo = stage.gearset, stage.geometry
     if inputs is None:
         inputs = SampleInputs.from_gearset(gs, batch)
-    B = len(inputs.input_torque_Nm)
-    geo = PlanetaryGeometry.from_gearset(gs)
+    B = len(inputs)
     st = settings
     timings = {} if timings is None else timings
     for key in ("stiffness_s", "dynamics_s", "wear_s"):
         timings.setdefault(key, 0.0)
-    n_rate = archard.engagements_per_sun_revolution(gs.sun.teeth, gs.planet.teeth, gs.ring.teeth, gs.n_planets)
-    only = np.full(B, st.sun_only) if sun_only is None else np.asarray(sun_only, dtype=bool)
+    n_rate = stage.engagements_per_rev
+    only = inputs.sun_only > 0.5
     n_rate = np.where(only[:, None], n_rate * np.array([1.0, 0.0, 0.0, 0.0]), n_rate)  # [B, 4]
     limits = np.array([np.inf if x is None else x for x in st.flank_wear_limits_m])
     if st.wear_limit_m is not None:
         limits = np.minimum(limits, st.wear_limit_m)
-    groups = [_OperatingGroup(gs, geo, inputs, duty, bins) for _, bins in
+    groups = [_OperatingGroup(stage, inputs, duty, bins) for _, bins in
               (duty.speed_groups() if duty is not None else [(None, [0])])]
     n_bins = 1 if duty is None else duty.n_bins
     relief = None
-    if any(getattr(gs.modifications, g).any for g in ("sun", "planet", "ring")):
-        from ..geometry import relief_profiles_m
-
-        scale = np.ones(B) if relief_scale is None else np.asarray(relief_scale, dtype=float)
-        relief = scale[:, None, None] * relief_profiles_m(geo, gs.modifications, st.n_profile)[None]
-    hist = WearHistory(geometry=geo, flank_roll_m=np.stack([f.grid(st.n_profile) for f in geo.flanks]),
+    if stage.has_relief:
+        relief = inputs.relief_scale[:, None, None] * stage.relief_m(st.n_profile)[None]
+    hist = WearHistory(geometry=geo, flank_roll_m=stage.flank_roll_m(st.n_profile),
                        n_bins=n_bins, duty=duty, relief_m=relief)
     wear = np.zeros((B, N_FLANKS, st.n_profile))
     cycles = np.zeros(B)
@@ -216,29 +214,29 @@ def run_coupled(gs, inputs=None, settings: WearSettings = WearSettings(), batch:
     dte0 = None
     prev_rate, dN_prev = None, None  # the last stage's wear rate and length (stage_update = "ab2")
     passes = gs.n_planets * st.record_periods  # each flank point meets N planets per period
-    for stage in range(st.max_stages + 1):
+    for k in range(st.max_stages + 1):  # wear stage k (the planetary stage is ``stage``)
         # only the samples whose wear changed since the last stage (all at stage 0): finished
         # samples are no longer integrated, their rows are not kept (``_own_stages``)
-        ran = np.ones(B, dtype=bool) if stage == 0 else moved
+        ran = np.ones(B, dtype=bool) if k == 0 else moved
         bad = np.zeros(B, dtype=bool)
-        profile = wear if relief is None else relief + wear  # the deviation contact sees: relief, then wear
+        deviation = wear if relief is None else relief + wear  # the deviation contact sees: relief, then wear
         for g in groups:
             t0 = time.perf_counter()
-            w_rows = g.rows(profile)
-            g.tables = mesh_tables(gs, w_rows, contact_load_N=g.force)
+            d_rows = g.rows(deviation)
+            g.tables = mesh_tables(stage, d_rows, contact_load_N=g.force)
             t1 = time.perf_counter()
             if g.prob is None:
-                g.prob = DynamicsProblem(gs, g.tables, g.inputs, precision=precision, arch=arch)
+                g.prob = DynamicsProblem(stage, g.tables, g.inputs, precision=precision, arch=arch)
                 settle = st.first_settle_periods
             else:
                 g.prob.set_tables(g.tables)
                 settle = st.settle_periods
             ran_rows = g.rows(ran)
-            g.res = g.prob.run(settle + st.record_periods, st.record_periods, st.steps_per_period, wear_m=w_rows,
+            g.res = g.prob.run(settle + st.record_periods, st.record_periods, st.steps_per_period, deviation_m=d_rows,
                                samples=None if ran_rows.all() else ran_rows, wear_samples_per_period=wear_samples(st))
             timings["stiffness_s"] += t1 - t0
             timings["dynamics_s"] += time.perf_counter() - t1
-            if stage == 0:
+            if k == 0:
                 g.q_ref = g.prob.static_state()  # carries the large static rotation of the load shaft
             excursion = np.abs(np.nan_to_num(g.prob.q - g.q_ref, nan=np.inf)).max(1)
             bad_rows = ran_rows & (~np.isfinite(g.prob.q).all(1) | ~np.isfinite(g.res.std).all(1)
@@ -276,7 +274,7 @@ def run_coupled(gs, inputs=None, settings: WearSettings = WearSettings(), batch:
         hist.cycles.append(cycles.copy())
         hist.profiles_m.append(wear.copy())
         hist.rows.append(_group_rows(groups, geo, gs.n_planets, B, n_bins))
-        if not active.any() or stage == st.max_stages:
+        if not active.any() or k == st.max_stages:
             timings["wear_s"] += time.perf_counter() - t2
             break
         rmax = rate.reshape(B, -1).max(-1)
@@ -309,7 +307,7 @@ def run_coupled(gs, inputs=None, settings: WearSettings = WearSettings(), batch:
         active &= ~hit & (cycles < st.cycle_limit * (1 - 1e-12))
         timings["wear_s"] += time.perf_counter() - t2
         if progress is not None:
-            progress(stage, cycles, active)
+            progress(k, cycles, active)
     hist.life_cycles = life
     hist.end_cycles = cycles
     hist.failure_mode = mode

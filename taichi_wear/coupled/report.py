@@ -39,7 +39,7 @@ def plot_wear_profiles(profiles, sample: int = 0):
     return fig
 
 
-def plot_tvms(gs, hist, sample: int = 0):
+def plot_tvms(stage, hist, sample: int = 0):
     """Fig. 17/19: geometric and loaded (effective) mesh stiffness over a mesh period at
     several cycle counts (with the profile modifications; at duty bin 0's torque)."""
     from ..dynamics.simulate import mesh_tables
@@ -48,13 +48,13 @@ def plot_tvms(gs, hist, sample: int = 0):
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
     cyc = np.array([c[sample] for c in hist.cycles])
-    torque = gs.operating.input_torque_Nm if hist.duty is None else hist.duty.torque_Nm[0]  # bin 0 with a duty cycle
+    torque = stage.gearset.operating.input_torque_Nm if hist.duty is None else hist.duty.torque_Nm[0]  # bin 0 with a duty cycle
     force = hist.geometry.nominal_planet_load_N(torque)
     for s in _pick_stages(cyc):
         profile = hist.profiles_m[s][sample:sample + 1]
         if hist.relief_m is not None:  # the deviation contact sees: relief, then wear
             profile = hist.relief_m[sample:sample + 1] + profile
-        tab = mesh_tables(gs, profile, contact_load_N=force)
+        tab = mesh_tables(stage, profile, contact_load_N=force)
         k, e = tab.period_curves(200)
         for mt, ax in enumerate(axes):
             _, _, _, eff = solve_deflection(k[0, mt], e[0, mt], force)
@@ -110,10 +110,10 @@ def plot_dynamics_vs_wear(stages, sample: int = 0):
     return fig
 
 
-def save_run_figures(gs, hist, stages, profiles, directory, sample: int = 0) -> list:
+def save_run_figures(stage, hist, stages, profiles, directory, sample: int = 0) -> list:
     from ..io import save_figures
 
     figs = {"fig15_wear_profiles.png": plot_wear_profiles(profiles, sample),
-            "fig17_tvms.png": plot_tvms(gs, hist, sample),
+            "fig17_tvms.png": plot_tvms(stage, hist, sample),
             "fig18_23_dynamics_vs_wear.png": plot_dynamics_vs_wear(stages, sample)}
     return save_figures(figs, directory)

@@ -6,6 +6,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..gearset import load_gearset
+from ..stage import SampleInputs, Stage
 from ..wear.archard import wear_per_pass
 from .loop import WearSettings, run_coupled, stages_frame
 
@@ -22,19 +23,19 @@ def _at(st, cycles, col):
     return float(st.loc[np.isclose(st["cycles"], cycles), col].iloc[0])
 
 
-def improved_vs_integral(gs) -> dict:
+def improved_vs_integral(stage: Stage) -> dict:
     """Relative difference of the improved (mean pressure x slip) and time-integral wear
     under the dynamic load of the unworn set, over profile points that wear (> 1 % of the
     flank maximum): median and 95th percentile."""
     from ..dynamics.simulate import DynamicsProblem
 
-    p = DynamicsProblem(gs)
+    p = DynamicsProblem(stage)
     wear = np.zeros((1, 4, 41))
     p.run(30, 1)
-    res = p.run(8, 8, wear_m=wear)
+    res = p.run(8, 8, deviation_m=wear)
     W = res.extras["wear_integrals"]
-    imp = wear_per_pass(W, gs.n_planets * 8, "improved")[0]
-    itg = wear_per_pass(W, gs.n_planets * 8, "integral")[0]
+    imp = wear_per_pass(W, stage.n_planets * 8, "improved")[0]
+    itg = wear_per_pass(W, stage.n_planets * 8, "integral")[0]
     mask = itg > 0.01 * itg.max(-1, keepdims=True)
     d = np.abs(imp[mask] / itg[mask] - 1)
     return {"median": float(np.median(d)), "p95": float(np.percentile(d, 95))}
@@ -42,17 +43,18 @@ def improved_vs_integral(gs) -> dict:
 
 def run_study(settings: WearSettings | None = None) -> dict:
     settings = settings or WearSettings(cycle_limit=8e4, milestones=MILESTONES)
-    gs = load_gearset("chen2023")
-    runs = {
-        "all flanks, friction": (gs, settings),
-        "sun only, friction": (gs, WearSettings(**{**settings.__dict__, "sun_only": True})),
-        "all flanks, no friction": (load_gearset("chen2023", ["mesh.friction_coefficient=0"]), settings),
+    stage = Stage.build(load_gearset("chen2023"))
+    gs = stage.gearset
+    runs = {  # the paper's three cases, one sample each
+        "all flanks, friction": SampleInputs.from_gearset(gs),
+        "sun only, friction": SampleInputs.from_gearset(gs, sun_only=1.0),
+        "all flanks, no friction": SampleInputs.from_gearset(gs, friction_coefficient=0.0),
     }
-    out = {}
-    for name, (g, s) in runs.items():
-        h = run_coupled(g, settings=s)
+    out = {"stage": stage}
+    for name, inputs in runs.items():
+        h = run_coupled(stage, inputs, settings)
         out[name] = (h, stages_frame(h))
-    out["improved_vs_integral"] = improved_vs_integral(gs)
+    out["improved_vs_integral"] = improved_vs_integral(stage)
     return out
 
 
@@ -60,20 +62,19 @@ def _fmt(x, d=4):
     return f"{x:.{d}f}"
 
 
-def contact_width_at_pitch_roll_m(gs) -> float:
+def contact_width_at_pitch_roll_m(stage: Stage) -> float:
     """Width 2a of the sun-planet Hertz contact at the pitch point under the nominal planet
     load (Eq. 18), in roll distance on the sun (2 a r_b / rho) [m]: the scale below which a
     wear profile has no detail (wear at a point is the mean over the contact passing it)."""
-    from ..geometry import PlanetaryGeometry
-    from ..wear.archard import effective_modulus_Pa, hertz_half_width_m
+    from ..wear.archard import hertz_half_width_m
 
-    geo = PlanetaryGeometry.from_gearset(gs)
+    gs, geo = stage.gearset, stage.geometry
     sp = geo.sp
     rho1 = geo.sun.base_radius_m * np.tan(sp.pressure_angle_rad)
     rho2 = sp.roll2_m(rho1)
     R = 1.0 / (1.0 / rho1 + 1.0 / rho2)
     a = float(hertz_half_width_m(geo.nominal_planet_load_N(gs.operating.input_torque_Nm), R, geo.face_width_m,
-                                 effective_modulus_Pa(gs.material.youngs_modulus_Pa, gs.material.poisson_ratio)))
+                                 stage.effective_modulus_Pa))
     return 2 * a * geo.sun.base_radius_m / rho1
 
 
@@ -95,7 +96,7 @@ def metrics(study: dict) -> dict:
                                                                           "ring"))}
     m.update({
         "sun_min_wear_m": float(final[0, jmin]), "sun_min_from_pitch_m": float(roll[jmin] - pitch),
-        "contact_width_m": contact_width_at_pitch_roll_m(load_gearset("chen2023")),
+        "contact_width_m": contact_width_at_pitch_roll_m(study["stage"]),
         "dedendum_max_from_pitch_first_m": float(ded[0]), "dedendum_max_from_pitch_last_m": float(ded[-1]),
         "sun_only_sun_wear_m": float(sts["wear_max_sun_m"].iloc[-1]),
         "sun_only_dte_sp_change": float(sts["dte_sp_m_std"].iloc[-1] / fin["dte_sp_m_std"] - 1),
@@ -202,10 +203,9 @@ def write_report(study: dict, directory) -> None:
 
     directory = Path(directory)
     directory.mkdir(parents=True, exist_ok=True)
-    gs = load_gearset("chen2023")
     h, st = study["all flanks, friction"]
     hn, stn = study["all flanks, no friction"]
-    save_run_figures(gs, h, st, profiles_frame(h), directory)
+    save_run_figures(study["stage"], h, st, profiles_frame(h), directory)
     pts = (0.0,) + MILESTONES
     m = metrics(study)
     iv = study["improved_vs_integral"]

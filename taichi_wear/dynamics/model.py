@@ -195,17 +195,16 @@ def _bearing_damping(k, m, zeta):
     return 2.0 * zeta * math.sqrt(k * m)
 
 
-def build_model(gs) -> PlanetaryModel:
-    """The lumped model of an involute or lumped gear set."""
+def build_model(stage) -> PlanetaryModel:
+    """The lumped model of an involute or lumped stage (:class:`taichi_wear.stage.Stage`)."""
+    gs = stage.gearset
     N = gs.n_planets
-    if gs.kind == "lumped":
+    if not stage.involute:
         rs, rp, rr, rc = gs.base_radius_sun_m, gs.base_radius_planet_m, gs.base_radius_ring_m, gs.carrier_radius_m
         alpha_sp = alpha_rp = math.radians(gs.pressure_angle_deg)
         ratio = 1.0 + rr / rs
     else:
-        from ..geometry import PlanetaryGeometry
-
-        geo = PlanetaryGeometry.from_gearset(gs)
+        geo = stage.geometry
         rs, rp, rr = geo.sun.base_radius_m, geo.planet.base_radius_m, geo.ring.base_radius_m
         rc = geo.centre_distance_m  # operating centre distance: the carrier arm
         alpha_sp, alpha_rp = geo.sp.pressure_angle_rad, geo.rp.pressure_angle_rad  # operating, per mesh

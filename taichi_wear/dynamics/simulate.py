@@ -8,8 +8,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ..errors import SpecError
 from ..geometry import N_FLANKS
 from ..layouts import Energy, GeoScalar, MeshInfo, SampleParam, Stat
+from ..stage import SampleInputs, Stage
 from .model import PlanetaryModel, build_model
 
 DEFAULT_STEPS_PER_PERIOD = 256   # dt = T_mesh / 256 ~ 8 us; convergence: tests/test_dynamics.py
@@ -65,19 +67,20 @@ class MeshTables:
 RELIEF_TABLE_POINTS = 321  # flank points of an unworn relieved profile (the coupled loop's default grid)
 
 
-def mesh_tables(gs, wear_m: np.ndarray | None = None, n_table: int = DEFAULT_TABLE_POINTS,
+def mesh_tables(stage: Stage, deviation_m: np.ndarray | None = None, n_table: int = DEFAULT_TABLE_POINTS,
                 batch: int = 1, n_quadrature: int = 32, contact_load_N=None) -> MeshTables:
-    """Tables for an involute set (TVMS of the worn profiles, paper Sec. 2.2) or a lumped
-    set (constant stiffness, one pair always in contact).
+    """Tables for an involute stage (TVMS of the worn profiles, paper Sec. 2.2) or a lumped
+    one (constant stiffness, one pair always in contact).
 
-    ``wear_m`` [B, 4, n_prof] is each flank's whole profile deviation (wear, plus relief
-    where the caller adds it); None: the unworn set with its profile modifications.
+    ``deviation_m`` [B, 4, n_prof] is each flank's whole profile deviation, relief plus wear
+    (:mod:`taichi_wear.deviation`); None: the unworn set with its profile modifications.
 
-    The profile error of a pair (Eq. 20) is the summed wear of its two flanks averaged over
-    the Hertz contact (``wear.archard.contact_averaged_deviation_m``), whose width is that of
+    The profile error of a pair (Eq. 20) is the summed deviation of its two flanks averaged
+    over the Hertz contact (``deviation.contact_averaged_deviation_m``), whose width is that of
     the nominal planet load ``contact_load_N`` [B] (default: the gear set's torque) on the
     unworn radii of curvature (Eq. 18)."""
-    if gs.kind == "lumped":
+    gs = stage.gearset
+    if not stage.involute:
         k = np.empty((batch, 2, n_table))
         k[:, 0] = gs.mesh_stiffness_sp_N_per_m
         k[:, 1] = gs.mesh_stiffness_rp_N_per_m
@@ -85,24 +88,18 @@ def mesh_tables(gs, wear_m: np.ndarray | None = None, n_table: int = DEFAULT_TAB
         info = MeshInfo.pack(start=[0.0, 0.0], end=1.0, pitch=1.0, slots=1, tab0=0.0, tab_dx=dx, tab_inv_dx=1 / dx,
                              inv_pitch=1.0)
         return MeshTables(k, np.zeros_like(k), info, np.array([0.5, 0.5]))
-    from ..geometry import PlanetaryGeometry
-    from ..stiffness.tvms import flank_grid, pair_stiffness_at
+    from ..deviation import contact_averaged_deviation_m
+    from ..stiffness.tvms import pair_stiffness_at
+    from ..wear.archard import hertz_half_width_m
 
-    geo = PlanetaryGeometry.from_gearset(gs)
-    if wear_m is None:  # the unworn set: its profile modifications, if any, are the whole deviation
-        mods = gs.modifications
-        if any(getattr(mods, g).any for g in ("sun", "planet", "ring")):
-            from ..geometry import relief_profiles_m
-
-            wear_m = np.broadcast_to(relief_profiles_m(geo, mods, RELIEF_TABLE_POINTS), (batch, N_FLANKS,
-                                                                                         RELIEF_TABLE_POINTS)).copy()
-        else:
-            wear_m = np.zeros((batch, N_FLANKS, 2))
-    grid = flank_grid(geo, wear_m.shape[2])
-    B = wear_m.shape[0]
-    from ..wear.archard import contact_averaged_deviation_m, effective_modulus_Pa, hertz_half_width_m
-
-    e_star = effective_modulus_Pa(gs.material.youngs_modulus_Pa, gs.material.poisson_ratio)
+    geo = stage.geometry
+    if deviation_m is None:  # the unworn set: its profile modifications, if any, are the whole deviation
+        relief = stage.relief_m(RELIEF_TABLE_POINTS)
+        deviation_m = (np.broadcast_to(relief, (batch, N_FLANKS, RELIEF_TABLE_POINTS)).copy() if relief is not None
+                       else np.zeros((batch, N_FLANKS, 2)))
+    grid = stage.flank_grid(deviation_m.shape[2])
+    B = deviation_m.shape[0]
+    e_star = stage.effective_modulus_Pa
     load = np.broadcast_to(np.asarray(geo.nominal_planet_load_N(gs.operating.input_torque_Nm)
                                       if contact_load_N is None else contact_load_N, dtype=float), (B,))
     k = np.empty((B, 2, n_table))
@@ -111,13 +108,13 @@ def mesh_tables(gs, wear_m: np.ndarray | None = None, n_table: int = DEFAULT_TAB
     cols = []
     for mt, mesh in enumerate((geo.sp, geo.rp)):
         rho = np.linspace(mesh.roll_start_m, mesh.roll_end_m, n_table)
-        k[:, mt] = pair_stiffness_at(geo, gs.material, mesh.name, rho, wear_m, n_quadrature)
+        k[:, mt] = pair_stiffness_at(geo, gs.material, mesh.name, rho, deviation_m, n_quadrature)
         rho2 = np.abs(mesh.roll2_m(rho))
         inv_R = 1.0 / rho2 - 1.0 / rho if mesh.internal else 1.0 / rho + 1.0 / rho2  # Eq. 18, ring concave
         a_m = hertz_half_width_m(load[:, None], 1.0 / inv_R[None], geo.face_width_m, e_star)  # [B, n_table]
-        e[:, mt] = (contact_averaged_deviation_m(wear_m[:, mesh.flank1], grid[mesh.flank1], rho[None],
+        e[:, mt] = (contact_averaged_deviation_m(deviation_m[:, mesh.flank1], grid[mesh.flank1], rho[None],
                                                  a_m * mesh.tooth1.base_radius_m / rho[None])
-                    + contact_averaged_deviation_m(wear_m[:, mesh.flank2], grid[mesh.flank2], rho2[None],
+                    + contact_averaged_deviation_m(deviation_m[:, mesh.flank2], grid[mesh.flank2], rho2[None],
                                                    a_m * mesh.tooth2.base_radius_m / rho2[None]))
         dx = rho[1] - rho[0]
         cols.append(dict(start=mesh.roll_start_m, end=mesh.roll_end_m, pitch=mesh.base_pitch_m,
@@ -128,7 +125,7 @@ def mesh_tables(gs, wear_m: np.ndarray | None = None, n_table: int = DEFAULT_TAB
     return MeshTables(k, e, info, pitch)
 
 
-def mesh_phases(gs, tables: MeshTables) -> np.ndarray:
+def mesh_phases(stage: Stage, tables: MeshTables) -> np.ndarray:
     """[2N] position xi0 [m] of pair slot 0 of every mesh at t = 0.
 
     Planet n (at psi_n = 2 pi n / N) meshes a fraction gamma_n = frac(n z_s / N) of a mesh
@@ -137,9 +134,10 @@ def mesh_phases(gs, tables: MeshTables) -> np.ndarray:
     is at its pitch point; its ring-planet pair too when z_p is odd (a tooth faces a space
     across the planet), half a base pitch later when z_p is even.
     """
+    gs = stage.gearset
     N = gs.n_planets
     info = tables.info
-    if gs.kind == "lumped":
+    if not stage.involute:
         return np.zeros(2 * N)
     zs, zp = gs.sun.teeth, gs.planet.teeth
     gamma = np.mod(np.arange(N) * zs / N, 1.0)
@@ -151,19 +149,20 @@ def mesh_phases(gs, tables: MeshTables) -> np.ndarray:
     return xi
 
 
-def min_stable_steps(gs, stability_limit: float = 2.5, speed_rpm: float | None = None) -> int:
+def min_stable_steps(stage: Stage, stability_limit: float = 2.5, speed_rpm: float | None = None) -> int:
     """Fewest RK4 steps per mesh period that keep omega_max dt below ``stability_limit``
     (classical RK4 is stable on the imaginary axis up to 2.83), omega_max the highest
     natural frequency with the stiffest mesh state, at the sun speed ``speed_rpm``
     (default the gear set's; a slower speed has a longer mesh period and needs more)."""
     from .modes import natural_modes
 
-    tab = mesh_tables(gs)
+    gs = stage.gearset
+    tab = mesh_tables(stage)
     k, _ = tab.period_curves(64)
     kmax = k.sum(-1).max(-1)[0]  # [2] stiffest instant of each mesh
-    f, _ = natural_modes(build_model(gs), float(kmax[0]), float(kmax[1]))
-    m = build_model(gs)
-    if gs.kind == "lumped":
+    m = build_model(stage)
+    f, _ = natural_modes(m, float(kmax[0]), float(kmax[1]))
+    if not stage.involute:
         f_mesh = gs.mesh_frequency_Hz
     else:
         speed = gs.operating.input_speed_rpm if speed_rpm is None else speed_rpm
@@ -172,27 +171,14 @@ def min_stable_steps(gs, stability_limit: float = 2.5, speed_rpm: float | None =
     return int(np.ceil(2 * np.pi * f.max() / f_mesh / stability_limit))
 
 
-@dataclass(frozen=True)
-class SampleInputs:
-    """Per-sample operating and contact parameters, each [B]."""
-
-    input_torque_Nm: np.ndarray
-    input_speed_rpm: np.ndarray
-    friction_coefficient: np.ndarray
-    mesh_damping_ratio: np.ndarray
-    friction_velocity_scale_m_per_s: np.ndarray
-    wear_coefficient_m2_per_N: np.ndarray
-
-    @classmethod
-    def from_gearset(cls, gs, batch: int = 1, **overrides) -> "SampleInputs":
-        base = dict(input_torque_Nm=gs.operating.input_torque_Nm,
-                    input_speed_rpm=gs.operating.input_speed_rpm,
-                    friction_coefficient=gs.mesh.friction_coefficient,
-                    mesh_damping_ratio=gs.mesh.damping_ratio,
-                    friction_velocity_scale_m_per_s=gs.mesh.friction_velocity_scale_m_per_s,
-                    wear_coefficient_m2_per_N=gs.mesh.wear_coefficient_m2_per_N)
-        base.update(overrides)
-        return cls(**{k: np.broadcast_to(np.asarray(v, dtype=float), (batch,)).copy() for k, v in base.items()})
+def check_stable_steps(stage: Stage, steps_per_period: int, key: str, speed_rpm: float | None = None) -> None:
+    """Refuse (:class:`SpecError` naming ``key``) a step count with which RK4 would be unstable
+    at the sun speed ``speed_rpm`` (default the gear set's; with a duty cycle, the slowest bin's)."""
+    need = min_stable_steps(stage, speed_rpm=speed_rpm)
+    if steps_per_period < need:
+        at = f" at the slowest duty bin ({speed_rpm:g} rpm)" if speed_rpm is not None else ""
+        raise SpecError(key, steps_per_period, f"RK4 would be unstable{at}: the highest natural frequency needs at "
+                        f"least {need} steps per mesh period")
 
 
 @dataclass
@@ -220,16 +206,19 @@ class DynamicsResult:
 
 
 class DynamicsProblem:
-    """A batch of models sharing one gear set: build once, integrate many times (warm starts)."""
+    """A batch of models sharing one stage: build once, integrate many times (warm starts)."""
 
-    def __init__(self, gs, tables: MeshTables | None = None, inputs: SampleInputs | None = None,
+    def __init__(self, stage: Stage, tables: MeshTables | None = None, inputs: SampleInputs | None = None,
                  batch: int = 1, precision: str = "f64", arch: str = "cpu"):
         from ..backend import init
 
+        if not isinstance(stage, Stage):
+            raise TypeError("DynamicsProblem takes a Stage: Stage.build(gearset)")
         init(arch)
-        self.gs = gs
-        self.model: PlanetaryModel = build_model(gs)
-        self.tables = tables if tables is not None else mesh_tables(gs, batch=batch)
+        gs = stage.gearset
+        self.stage, self.gs = stage, gs
+        self.model: PlanetaryModel = build_model(stage)
+        self.tables = tables if tables is not None else mesh_tables(stage, batch=batch)
         B = self.tables.k_N_per_m.shape[0]
         self.inputs = inputs if inputs is not None else SampleInputs.from_gearset(gs, B)
         self.precision = precision
@@ -257,14 +246,14 @@ class DynamicsProblem:
         self.par = SampleParam.pack(torque=self.inputs.input_torque_Nm, speed=speed,
                                     mu=self.inputs.friction_coefficient,
                                     inv_v0=1.0 / self.inputs.friction_velocity_scale_m_per_s, c_sp=c_sp, c_rp=c_rp)
-        self.xi0 = mesh_phases(self.gs, self.tables)
+        self.xi0 = mesh_phases(self.stage, self.tables)
         self.geo = GeoScalar.pack(r_sun=m.radius_sun_m, r_ring=m.radius_ring_m, r_carrier=m.radius_carrier_m,
                                   r_planet=m.radius_planet_m, ratio=m.gear_ratio, k_planet=m.planet_bearing_k,
                                   c_planet=m.planet_bearing_c)
         # mesh frequency: z_s (w_s - w_c) / 2 pi = roll speed / base pitch
         w_rel = speed * (1 - 1 / m.gear_ratio)
         self.mesh_frequency_Hz = m.radius_sun_m * w_rel / self.tables.info[0, MeshInfo.PITCH]
-        if self.gs.kind == "lumped":
+        if not self.stage.involute:
             self.mesh_frequency_Hz = np.full(self.batch, self.gs.mesh_frequency_Hz)
 
     def static_state(self) -> np.ndarray:
@@ -287,7 +276,7 @@ class DynamicsProblem:
 
     def run(self, n_periods: int, record_periods: int | None = None,
             steps_per_period: int = DEFAULT_STEPS_PER_PERIOD, series: bool = False,
-            wear_m: np.ndarray | None = None, samples: np.ndarray | None = None,
+            deviation_m: np.ndarray | None = None, samples: np.ndarray | None = None,
             wear_samples_per_period: int | None = None) -> DynamicsResult:
         """Integrate ``n_periods`` mesh periods, recording the last ``record_periods`` (0:
         integrate only, every statistic NaN).
@@ -296,8 +285,8 @@ class DynamicsProblem:
         keep their state and get NaN statistics (finished samples of a wear campaign; the
         batch clock ``t`` advances for all).
 
-        With ``wear_m`` [B, 4, n_prof] (the current flank wear, for the worn radii of
-        curvature) the contact-pressure and sliding integrals of every flank point over the
+        With ``deviation_m`` [B, 4, n_prof] (the current flank deviation, relief plus wear, for
+        the worn radii of curvature) the contact-pressure and sliding integrals of every flank point over the
         recorded periods are returned in ``extras["wear_integrals"]`` [B, 4, n_prof, WearIntegral]
         (``wear.kernels.func_accumulate_flank``), sampled ``wear_samples_per_period`` times per
         mesh period (a divisor of ``steps_per_period``; None: every step).
@@ -327,19 +316,11 @@ class DynamicsProblem:
         ser = np.zeros((B, n_rec if series else 0, nch), dt_)
         q = np.ascontiguousarray(self.q, dt_)
         v = np.ascontiguousarray(self.v, dt_)
-        with_wear = wear_m is not None
+        with_wear = deviation_m is not None
         if with_wear:
-            from ..geometry import PlanetaryGeometry
-            from ..stiffness.tvms import flank_grid
-            from ..wear.archard import effective_modulus_Pa
-            from ..wear.kernels import hertz_constants
-
-            geo = PlanetaryGeometry.from_gearset(self.gs)
-            wprof = np.ascontiguousarray(wear_m, dt_)
-            wgrid = flank_grid(geo, wprof.shape[2])
-            mat = self.gs.material
-            wpar = hertz_constants(effective_modulus_Pa(mat.youngs_modulus_Pa, mat.poisson_ratio),
-                                   geo.face_width_m, geo.sp.line_of_action_m, geo.rp.line_of_action_m)
+            wprof = np.ascontiguousarray(deviation_m, dt_)
+            wgrid = self.stage.flank_grid(wprof.shape[2])
+            wpar = self.stage.hertz
             wacc = np.zeros(wprof.shape + (WearIntegral.size(),), dt_)
         else:  # placeholders of the right rank: the kernel variant without wear never reads them
             wprof, wgrid = np.zeros((B, 4, 2), dt_), np.ones((4, FlankGrid.size()), dt_)

@@ -8,26 +8,11 @@ lever arm, the sums): 4x faster than evaluating the trigonometry per sample.
 """
 
 from ..backend import ti
-from ..layouts import FlankGrid
+from ..deviation.kernels import func_deviation_at
 from .tooth import (C_COS_G, C_HC, C_SIN_G, C_TAN_G, C_XC, P_FL, P_FM, P_FP, P_FQ, P_HAS_FILLET,
                     P_INTERNAL, P_RF, P_ROOT_HALF, P_ROOT_LEN, P_SF, P_X_ROOT, S_H, S_ROLL, S_WEIGHT, S_X)
 
 f64 = ti.f64
-
-
-@ti.func
-def func_flank_wear(wear: ti.template(), grid: ti.template(), b, flank, rho):
-    """Wear depth [m] of ``flank`` of sample ``b`` at roll ``rho``: linear, zero outside.
-    Untyped so that the float32 and float64 dynamics kernels share it."""
-    val = 0.0
-    if flank >= 0:
-        n = wear.shape[2]
-        idx = (rho - grid[flank, FlankGrid.ROLL0]) / grid[flank, FlankGrid.DROLL]
-        if idx >= 0.0 and idx <= n - 1:
-            i0 = ti.min(ti.max(int(ti.floor(idx)), 0), n - 2)
-            f = idx - i0
-            val = (1.0 - f) * wear[b, flank, i0] + f * wear[b, flank, i0 + 1]
-    return val
 
 
 @ti.kernel
@@ -56,14 +41,14 @@ def kernel_tooth_compliances(
             xc = contact[s, k, C_XC]
             cg = contact[s, k, C_COS_G]
             sg = contact[s, k, C_SIN_G]
-            lever = contact[s, k, C_HC] - func_flank_wear(wear, grid, b, cf, roll[s, k])  # worn half thickness
+            lever = contact[s, k, C_HC] - func_deviation_at(wear, grid, b, cf, roll[s, k])  # worn half thickness
             sb = 0.0  # int M^2 / t^3 dX
             st = 0.0  # int 1 / t dX
             for q in range(nq):
                 x = section[s, k, q, S_X]
                 rho = section[s, k, q, S_ROLL]
-                t = 2.0 * section[s, k, q, S_H] - func_flank_wear(wear, grid, b, cf, rho) \
-                    - func_flank_wear(wear, grid, b, bf, rho)
+                t = 2.0 * section[s, k, q, S_H] - func_deviation_at(wear, grid, b, cf, rho) \
+                    - func_deviation_at(wear, grid, b, bf, rho)
                 arm = xc - x
                 if internal:
                     arm = x - xc

@@ -19,27 +19,13 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..layouts import FlankGrid
+from ..deviation import deviation_at
 from . import sainsot
 from .tooth import (C_COS_G, C_HC, C_SIN_G, C_TAN_G, C_XC, P_FL, P_FQ, P_HAS_FILLET, P_INTERNAL,
                     P_RF, P_ROOT_HALF, P_ROOT_LEN, P_SF, P_X_ROOT, S_H, S_ROLL, S_WEIGHT, S_X,
                     beam_sections)
 
 TERMS = ("bending", "shear", "axial", "fillet")
-
-
-def flank_wear_at(profiles_m: np.ndarray, grid_row: np.ndarray, rho_m: np.ndarray) -> np.ndarray:
-    """Wear depth [m] of a flank at roll distances rho: linear between grid points, zero
-    outside the active flank.  ``profiles_m`` [B, n]; ``grid_row`` the flank's
-    :class:`~taichi_wear.layouts.FlankGrid` row; ``rho_m`` [B or 1, ...]."""
-    n = profiles_m.shape[-1]
-    idx = (rho_m - grid_row[FlankGrid.ROLL0]) / grid_row[FlankGrid.DROLL]
-    valid = (idx >= 0.0) & (idx <= n - 1)
-    i0 = np.clip(np.floor(idx), 0, n - 2).astype(np.int64)
-    f = idx - i0
-    b = np.arange(profiles_m.shape[0]).reshape((-1,) + (1,) * (rho_m.ndim - 1))
-    val = (1.0 - f) * profiles_m[b, i0] + f * profiles_m[b, i0 + 1]
-    return np.where(valid, val, 0.0)
 
 
 def tooth_compliances(par, roll_m, wear_m, flank_grid, contact_flank, back_flank,
@@ -56,7 +42,7 @@ def tooth_compliances(par, roll_m, wear_m, flank_grid, contact_flank, back_flank
     def wear(flank, rho):
         if flank < 0:
             return np.zeros(wear_m.shape[:1] + rho.shape[1:])
-        return flank_wear_at(wear_m[:, flank], flank_grid[flank], rho)
+        return deviation_at(wear_m[:, flank], flank_grid[flank], rho)
 
     contact, sec = beam_sections(par, roll_m, nodes, weights)  # wear-independent geometry
     Xc, cg, sg = contact[None, :, C_XC], contact[None, :, C_COS_G], contact[None, :, C_SIN_G]

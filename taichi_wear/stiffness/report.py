@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pandas as pd
 
-from ..geometry import PlanetaryGeometry
+from ..deviation import relief_profiles_m
 from . import iso6336
 from .tvms import DEFAULT_POSITIONS, DEFAULT_QUADRATURE, mesh_stiffness, pair_stiffness_at
 
@@ -19,9 +19,9 @@ def _stats(x: np.ndarray) -> dict:
     return {"min": float(np.min(x)), "mean": float(np.mean(x)), "max": float(np.max(x))}
 
 
-def stiffness_report(gs, n_positions: int = DEFAULT_POSITIONS, n_quadrature: int = DEFAULT_QUADRATURE,
-                     backend: str = "taichi") -> tuple[dict, pd.DataFrame]:
-    """(summary, curves) of the unworn sun-planet and ring-planet mesh stiffness, and the
+def stiffness_report(stage, n_positions: int = DEFAULT_POSITIONS,
+                     n_quadrature: int = DEFAULT_QUADRATURE) -> tuple[dict, pd.DataFrame]:
+    """(summary, curves) of a stage's (:class:`taichi_wear.stage.Stage`) unworn sun-planet and ring-planet mesh stiffness, and the
     loaded (effective) stiffness F / (delta - e_min) at the nominal planet load with the
     gear set's profile modifications, with its largest jump between neighbouring positions
     (pair entry and exit; without modifications the geometric stiffness's).
@@ -29,13 +29,14 @@ def stiffness_report(gs, n_positions: int = DEFAULT_POSITIONS, n_quadrature: int
     ``curves`` has one row per mesh position: mesh, position_m (over one base pitch),
     roll_m (tooth-1 roll of pair 0), pair_<j>_N_per_m, total_N_per_m.
     """
-    if gs.kind == "lumped":
+    gs = stage.gearset
+    if not stage.involute:
         return {
             "kind": "lumped",
             "mesh_stiffness_sp_N_per_m": {k: gs.mesh_stiffness_sp_N_per_m for k in ("min", "mean", "max")},
             "mesh_stiffness_rp_N_per_m": {k: gs.mesh_stiffness_rp_N_per_m for k in ("min", "mean", "max")},
         }, pd.DataFrame()
-    geo = PlanetaryGeometry.from_gearset(gs)
+    geo = stage.geometry
     summary: dict = {
         "kind": "involute",
         "gearset": gs.name,
@@ -56,21 +57,19 @@ def stiffness_report(gs, n_positions: int = DEFAULT_POSITIONS, n_quadrature: int
         "nominal_planet_load_N": geo.nominal_planet_load_N(gs.operating.input_torque_Nm),
     }
     frames = []
-    from ..geometry import relief_profiles_m
-
     # profile modifications as the deviation of load sharing (Eq. 20), on a fine flank grid
     relief = relief_profiles_m(geo, gs.modifications, RELIEF_GRID_POINTS)[None]
     force = geo.nominal_planet_load_N(gs.operating.input_torque_Nm)
     for name, mesh in (("sp", geo.sp), ("rp", geo.rp)):
-        ms = mesh_stiffness(geo, gs.material, name, None, n_positions, n_quadrature, backend)
-        loaded = mesh_stiffness(geo, gs.material, name, relief, n_positions, n_quadrature, backend).loaded(
+        ms = mesh_stiffness(geo, gs.material, name, None, n_positions, n_quadrature)
+        loaded = mesh_stiffness(geo, gs.material, name, relief, n_positions, n_quadrature).loaded(
             np.array([force]))[3][0]
         summary[f"loaded_stiffness_{name}_N_per_m"] = _stats(loaded)
         summary[f"stiffness_jump_{name}_N_per_m"] = float(np.max(np.abs(np.diff(np.r_[loaded, loaded[:1]]))))
         k_pairs = ms.pair_stiffness_N_per_m[0]
         total = ms.geometric_stiffness_N_per_m[0]
         pitch_roll = mesh.tooth1.base_radius_m * math.tan(mesh.pressure_angle_rad)
-        k_pitch = float(pair_stiffness_at(geo, gs.material, name, pitch_roll, None, n_quadrature, backend)[0, 0])
+        k_pitch = float(pair_stiffness_at(geo, gs.material, name, pitch_roll, None, n_quadrature)[0, 0])
         # ISO 6336-1 Method B: pinion first (sun for sp, planet for rp).
         g1, g2 = (geo.sun, geo.planet) if name == "sp" else (geo.planet, geo.ring)
         iso_single, iso_mesh = iso6336.mesh_stiffness_N_per_m(

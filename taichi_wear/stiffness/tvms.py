@@ -13,9 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..deviation import deviation_at, flank_grid
 from ..geometry import N_FLANKS, Mesh, PlanetaryGeometry
-from ..layouts import FlankGrid
-from . import load_sharing, reference
+from . import load_sharing
 from .tooth import beam_sections, gauss_legendre, hertz_stiffness_N_per_m, tooth_parameters
 
 DEFAULT_POSITIONS = 200  # mesh positions per base pitch
@@ -51,63 +51,54 @@ class MeshStiffness:
         return load_sharing.solve_deflection(self.pair_stiffness_N_per_m, self.profile_error_m, force_N)
 
 
-def flank_grid(geo: PlanetaryGeometry, n_profile: int) -> np.ndarray:
-    """[4, FlankGrid]: first roll distance, spacing [m] and its inverse [1/m] of each flank's
-    wear grid of ``n_profile`` points."""
-    roll0 = np.array([f.roll_min_m for f in geo.flanks])
-    droll = np.array([(f.roll_max_m - f.roll_min_m) / (n_profile - 1) for f in geo.flanks])
-    return FlankGrid.pack(roll0=roll0, droll=droll, inv_droll=1.0 / droll)
-
-
-def _compliances(geo, material, mesh: Mesh, rolls, wear_m, n_quadrature, backend):
-    """Tooth compliances [B, n_s, 2, 4] at contact rolls ``rolls`` [n_s, 2] (m)."""
+def _compliances(geo, material, mesh: Mesh, rolls, deviation_m, n_quadrature, oracle=None):
+    """Tooth compliances [B, n_s, 2, 4] at contact rolls ``rolls`` [n_s, 2] (m), by the Taichi
+    kernel; ``oracle``: a per-tooth function with the signature of
+    ``stiffness.reference.tooth_compliances`` instead (the tests hold the kernel to it)."""
     par = np.stack([tooth_parameters(mesh.tooth1), tooth_parameters(mesh.tooth2)])
     flanks = np.array([[mesh.flank1, -1], [mesh.flank2, mesh.back2]], dtype=np.int32)
-    grid = flank_grid(geo, wear_m.shape[2])
+    grid = flank_grid(geo, deviation_m.shape[2])
     nodes, weights = gauss_legendre(n_quadrature)
     E, G, B = material.youngs_modulus_Pa, material.shear_modulus_Pa, geo.face_width_m
-    if backend == "taichi":
-        from ..backend import ensure_init
-        from .kernels import kernel_tooth_compliances
+    if oracle is not None:
+        return np.stack([oracle(par[k], rolls[:, k], deviation_m, grid, flanks[k, 0], flanks[k, 1],
+                                E, G, B, nodes, weights) for k in range(2)], axis=2)
+    from ..backend import ensure_init
+    from .kernels import kernel_tooth_compliances
 
-        ensure_init()
-        beams = [beam_sections(par[k], rolls[:, k], nodes, weights) for k in range(2)]
-        contact = np.ascontiguousarray(np.stack([c for c, _ in beams], axis=1))  # [n_s, 2, N_CONTACT]
-        section = np.ascontiguousarray(np.stack([s for _, s in beams], axis=1))  # [n_s, 2, nq, N_SECTION]
-        out = np.zeros((wear_m.shape[0], rolls.shape[0], 2, 4))
-        kernel_tooth_compliances(par, contact, section, np.ascontiguousarray(rolls), flanks, wear_m, grid,
-                                 nodes, weights, E, G, B, out)
-        return out
-    if backend == "numpy":
-        return np.stack([
-            reference.tooth_compliances(par[k], rolls[:, k], wear_m, grid, flanks[k, 0], flanks[k, 1],
-                                        E, G, B, nodes, weights) for k in range(2)], axis=2)
-    raise ValueError(f"backend = {backend!r}: must be 'taichi' or 'numpy'")
+    ensure_init()
+    beams = [beam_sections(par[k], rolls[:, k], nodes, weights) for k in range(2)]
+    contact = np.ascontiguousarray(np.stack([c for c, _ in beams], axis=1))  # [n_s, 2, N_CONTACT]
+    section = np.ascontiguousarray(np.stack([s for _, s in beams], axis=1))  # [n_s, 2, nq, N_SECTION]
+    out = np.zeros((deviation_m.shape[0], rolls.shape[0], 2, 4))
+    kernel_tooth_compliances(par, contact, section, np.ascontiguousarray(rolls), flanks, deviation_m, grid,
+                             nodes, weights, E, G, B, out)
+    return out
 
 
-def _check_wear(wear_m):
-    if wear_m is None:
-        wear_m = np.zeros((1, N_FLANKS, 2))
-    wear_m = np.ascontiguousarray(wear_m, dtype=np.float64)
-    if wear_m.ndim != 3 or wear_m.shape[1] != N_FLANKS or wear_m.shape[2] < 2:
-        raise ValueError(f"wear_m must be [B, {N_FLANKS}, n_profile>=2], got {wear_m.shape}")
-    return wear_m
+def _check_deviation(deviation_m):
+    if deviation_m is None:
+        deviation_m = np.zeros((1, N_FLANKS, 2))
+    deviation_m = np.ascontiguousarray(deviation_m, dtype=np.float64)
+    if deviation_m.ndim != 3 or deviation_m.shape[1] != N_FLANKS or deviation_m.shape[2] < 2:
+        raise ValueError(f"deviation_m must be [B, {N_FLANKS}, n_profile>=2], got {deviation_m.shape}")
+    return deviation_m
 
 
-def mesh_stiffness(geo: PlanetaryGeometry, material, mesh_name: str, wear_m: np.ndarray | None = None,
+def mesh_stiffness(geo: PlanetaryGeometry, material, mesh_name: str, deviation_m: np.ndarray | None = None,
                    n_positions: int = DEFAULT_POSITIONS, n_quadrature: int = DEFAULT_QUADRATURE,
-                   backend: str = "taichi") -> MeshStiffness:
-    """TVMS of mesh ``"sp"`` or ``"rp"`` for wear profiles ``wear_m`` [B, 4, n_prof] (m;
-    None: one unworn sample).  ``backend``: ``"taichi"`` (kernel) or ``"numpy"`` (reference)."""
+                   oracle=None) -> MeshStiffness:
+    """TVMS of mesh ``"sp"`` or ``"rp"`` for flank deviations (relief plus wear) ``deviation_m``
+    [B, 4, n_prof] (m; None: one unworn, unmodified sample).  ``oracle``: see :func:`_compliances`."""
     mesh = geo.sp if mesh_name == "sp" else geo.rp
-    wear_m = _check_wear(wear_m)
+    deviation_m = _check_deviation(deviation_m)
     xi, roll1, in_contact = mesh.pair_rolls(n_positions)
     rolls = np.stack([roll1.ravel(), mesh.roll2_m(roll1).ravel()], axis=1)  # [n_s, 2]
-    out = _compliances(geo, material, mesh, rolls, wear_m, n_quadrature, backend)
-    grid = flank_grid(geo, wear_m.shape[2])
-    shape = (wear_m.shape[0],) + roll1.shape
-    err = (reference.flank_wear_at(wear_m[:, mesh.flank1], grid[mesh.flank1], rolls[None, :, 0])
-           + reference.flank_wear_at(wear_m[:, mesh.flank2], grid[mesh.flank2], rolls[None, :, 1]))
+    out = _compliances(geo, material, mesh, rolls, deviation_m, n_quadrature, oracle)
+    grid = flank_grid(geo, deviation_m.shape[2])
+    shape = (deviation_m.shape[0],) + roll1.shape
+    err = (deviation_at(deviation_m[:, mesh.flank1], grid[mesh.flank1], rolls[None, :, 0])
+           + deviation_at(deviation_m[:, mesh.flank2], grid[mesh.flank2], rolls[None, :, 1]))
     return MeshStiffness(
         mesh=mesh, xi_m=xi, roll1_m=roll1, in_contact=in_contact,
         compliance_m_per_N=out.reshape(shape + (2, 4)),
@@ -117,13 +108,14 @@ def mesh_stiffness(geo: PlanetaryGeometry, material, mesh_name: str, wear_m: np.
     )
 
 
-def pair_stiffness_at(geo: PlanetaryGeometry, material, mesh_name: str, roll1_m, wear_m=None,
-                      n_quadrature: int = DEFAULT_QUADRATURE, backend: str = "taichi") -> np.ndarray:
-    """Stiffness [N/m] of one tooth pair, [B, n], at tooth-1 roll distances ``roll1_m``."""
+def pair_stiffness_at(geo: PlanetaryGeometry, material, mesh_name: str, roll1_m, deviation_m=None,
+                      n_quadrature: int = DEFAULT_QUADRATURE) -> np.ndarray:
+    """Stiffness [N/m] of one tooth pair, [B, n], at tooth-1 roll distances ``roll1_m``, with
+    flank deviations ``deviation_m`` [B, 4, n_prof] (m)."""
     mesh = geo.sp if mesh_name == "sp" else geo.rp
-    wear_m = _check_wear(wear_m)
+    deviation_m = _check_deviation(deviation_m)
     r1 = np.atleast_1d(np.asarray(roll1_m, dtype=float))
     rolls = np.stack([r1, mesh.roll2_m(r1)], axis=1)
-    c = _compliances(geo, material, mesh, rolls, wear_m, n_quadrature, backend)
+    c = _compliances(geo, material, mesh, rolls, deviation_m, n_quadrature)
     k_h = hertz_stiffness_N_per_m(material.youngs_modulus_Pa, material.poisson_ratio, geo.face_width_m)
     return 1.0 / (1.0 / k_h + c.sum(axis=(-1, -2)))

@@ -40,14 +40,15 @@ def predict(stages: pd.DataFrame, sample_ids: np.ndarray, obs: Observations) -> 
         ends = np.r_[starts[1:], len(ids)]
         cyc = s["cycles"].to_numpy()
         vals = {q: s[q].to_numpy(dtype=float) for q in cols}
+        by_q = {q: js[np.array([obs.quantity[j] == q for j in js])] for q in cols}  # observations of each column
         for a, e in zip(starts, ends):
             i = pos.get(int(ids[a]))
             if i is None:
                 continue
             c = cyc[a:e]
-            for j in js:
-                if obs.cycles[j] <= c[-1] * (1 + 1e-12):
-                    out[i, j] = np.interp(obs.cycles[j], c, vals[obs.quantity[j]][a:e])
+            for q, jq in by_q.items():
+                reach = obs.cycles[jq] <= c[-1] * (1 + 1e-12)
+                out[i, jq[reach]] = np.interp(obs.cycles[jq[reach]], c, vals[q][a:e])
     return out
 
 

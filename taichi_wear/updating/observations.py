@@ -22,15 +22,14 @@ model error where it is known).
 from __future__ import annotations
 
 import re
-import tomllib
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Annotated, Optional
 
 import numpy as np
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+from pydantic import Field, model_validator
 
 from .. import limits as L
+from ..config import Strict, read_toml, to_toml, validate
 from ..errors import SpecError
 
 # SI unit of a stage column, from its name (docs/outputs.md: units are in the names), and
@@ -44,6 +43,25 @@ UNITS = {
     "1": {"1": 1.0, "%": 1e-2},
 }
 NOT_OBSERVABLE = {"sample_id", "sample", "stage", "duty_bin", "cycles"}
+# largest magnitude an observed quantity may have, by its SI unit; a measurement error std
+# above it carries no information (the physical range of an observation, as limits.py is of inputs)
+MAGNITUDE = {
+    "m": L.Range(0.0, 1e-3, "wear depths and transmission errors of gear teeth are um; 1 mm destroys any tooth "
+                 "this model describes"),
+    "N": L.Range(0.0, 1e9, "mesh forces of the largest gearboxes are ~1e7 N"),
+    "N/m": L.Range(0.0, 1e12, "mesh stiffnesses are ~1e8-1e10 N/m"),
+    "m/s": L.Range(0.0, 1e3, "vibration velocities of a gear body are far below 1 km/s"),
+    "W": L.Range(0.0, 1e9, "no gearbox transmits a gigawatt"),
+    "1": L.Range(0.0, 1e3, "ratios and fractions of a planetary stage"),
+}
+MAX_OBSERVATIONS = 10_000  # one update; a denser monitoring record carries no more information: thin it
+
+
+def non_negative(column: str) -> bool:
+    """Whether a stage column can only be >= 0 (wear depths, stds, harmonic amplitudes,
+    stiffnesses, fractions)."""
+    return (column.startswith("wear_") or column.endswith("_std") or re.search(r"_h\d+_m$", column) is not None
+            or "stiffness" in column or column.endswith("_fraction"))
 
 
 def si_unit(column: str) -> str:
@@ -61,19 +79,12 @@ def si_unit(column: str) -> str:
     return "1"
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", strict=True, frozen=True)
-
-
-Finite = Annotated[float, Field(allow_inf_nan=False)]
-
-
-class Observation(_Strict):
+class Observation(Strict):
     cycles: L.CYCLE_LIMIT.float_type
     quantity: str
-    value: Finite
+    value: float
     unit: str
-    std: Optional[Annotated[float, Field(gt=0, allow_inf_nan=False)]] = None
+    std: Optional[Annotated[float, Field(gt=0)]] = None
     relative_std: Optional[L.RELATIVE_STD.float_type] = None
     duty_bin: Annotated[int, Field(ge=0)] = 0  # with a [duty] campaign: the bin (operating point) measured at
     note: str = ""
@@ -87,10 +98,10 @@ class Observation(_Strict):
         return self
 
 
-class ObservationFile(_Strict):
+class ObservationFile(Strict):
     description: str = ""
     alive_at_cycles: Optional[L.CYCLE_LIMIT.float_type] = None  # known in service here (default: last observation)
-    observation: Annotated[list[Observation], Field(min_length=1)]
+    observation: Annotated[list[Observation], Field(min_length=1, max_length=MAX_OBSERVATIONS)]
 
 
 @dataclass(frozen=True)
@@ -118,16 +129,7 @@ class Observations:
 def parse_observations(data: dict, quantities, cycle_limit: float, n_bins: int = 1) -> Observations:
     """Validate a mapping against the quantities a result set carries, its horizon and its
     number of duty bins."""
-    try:
-        f = ObservationFile.model_validate(data)
-    except ValidationError as err:
-        e = err.errors()[0]
-        loc = ".".join(str(p) for p in e["loc"]) or "observations"
-        if e["type"] == "extra_forbidden":
-            raise SpecError(loc, e.get("input"), "unknown key") from None
-        if e["type"] == "missing":
-            raise SpecError(loc, None, "missing required key") from None
-        raise SpecError(loc, e.get("input"), e["msg"].removeprefix("Value error, ")) from None
+    f = validate(ObservationFile, data, root="observations")
     quantities = sorted(set(quantities) - NOT_OBSERVABLE)
     cyc, qs, vals, stds, bins = [], [], [], [], []
     for j, o in enumerate(f.observation):
@@ -146,6 +148,15 @@ def parse_observations(data: dict, quantities, cycle_limit: float, n_bins: int =
         if o.duty_bin >= n_bins:
             raise SpecError(f"{key}.duty_bin", o.duty_bin, f"the campaign has {n_bins} duty bin(s), 0 to {n_bins - 1}")
         scale = UNITS[unit][o.unit]
+        bound = MAGNITUDE[unit]
+        if not abs(o.value * scale) <= bound.high:
+            raise SpecError(f"{key}.value", o.value, f"{o.quantity} of {o.value:g} {o.unit} is outside "
+                            f"+-{bound.high:g} {unit}: {bound.reason}")
+        if o.value < 0 and non_negative(o.quantity):
+            raise SpecError(f"{key}.value", o.value, f"{o.quantity} cannot be negative")
+        if o.std is not None and not o.std * scale <= bound.high:
+            raise SpecError(f"{key}.std", o.std, f"a measurement error above {bound.high:g} {unit} carries no "
+                            f"information about {o.quantity} ({bound.reason})")
         bins.append(o.duty_bin)
         cyc.append(o.cycles)
         qs.append(o.quantity)
@@ -164,16 +175,7 @@ def parse_observations(data: dict, quantities, cycle_limit: float, n_bins: int =
 
 def load_observations(path, quantities, cycle_limit: float, n_bins: int = 1) -> tuple[Observations, str]:
     """(observations, TOML text) of an observation file."""
-    path = Path(path)
-    if not path.is_file():
-        raise SpecError("observations", str(path), "no such file")
-    try:
-        text = path.read_text()
-        data = tomllib.loads(text)
-    except UnicodeDecodeError:
-        raise SpecError("observations", str(path), "not a UTF-8 TOML file") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise SpecError("observations", str(path), f"invalid TOML: {exc}") from None
+    data, text = read_toml(path, "observations")
     return parse_observations(data, quantities, cycle_limit, n_bins), text
 
 
@@ -184,8 +186,6 @@ def synthesize(stages, quantities, cycles, seed: int, std: float | None = None,
     stage starts, as :func:`taichi_wear.updating.likelihood.predict` reads them) plus
     Gaussian noise of the given absolute (SI) or relative standard deviation (relative to
     the true value; the file states the absolute one the noise was drawn with)."""
-    from ..campaign.spec import _toml_literal
-
     if (std is None) == (relative_std is None):
         raise SpecError("std", std, "give exactly one of std and relative_std")
     rng = np.random.default_rng(seed)
@@ -193,7 +193,7 @@ def synthesize(stages, quantities, cycles, seed: int, std: float | None = None,
     s = (stages[stages["duty_bin"] == duty_bin] if has_bins else stages).sort_values("cycles")
     if s.empty:
         raise SpecError("duty_bin", duty_bin, "no stage rows of this duty bin")
-    lines = [f"description = {_toml_literal(description)}", ""]
+    records = []
     for q in quantities:
         if q not in s or q in NOT_OBSERVABLE:
             raise SpecError("quantity", q, "not a column of the stage rows (docs/outputs.md)")
@@ -206,8 +206,7 @@ def synthesize(stages, quantities, cycles, seed: int, std: float | None = None,
             if not sd > 0:
                 raise SpecError("relative_std", relative_std, f"{q} is 0 at {c:g} cycles: give an absolute std")
             noisy = true + sd * rng.standard_normal()
-            lines += ["[[observation]]", f"cycles = {float(c)!r}", f"quantity = {_toml_literal(q)}",
-                      f"value = {noisy!r}", f"unit = {_toml_literal(si_unit(q))}", f"std = {sd!r}",
-                      *([f"duty_bin = {duty_bin}"] if has_bins else []),
-                      f"note = {_toml_literal(f'synthetic: true value {true!r}')}", ""]
-    return "\n".join(lines)
+            records.append({"cycles": float(c), "quantity": q, "value": float(noisy), "unit": si_unit(q),
+                            "std": float(sd), **({"duty_bin": duty_bin} if has_bins else {}),
+                            "note": f"synthetic: true value {true!r}"})
+    return to_toml({"description": description, "observation": records})

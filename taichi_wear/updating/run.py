@@ -15,7 +15,6 @@ from __future__ import annotations
 import contextlib
 import hashlib
 import json
-import shutil
 import time
 from dataclasses import asdict
 from pathlib import Path
@@ -25,8 +24,9 @@ import pandas as pd
 
 from ..campaign.analyze import load_result_set
 from ..campaign.design import independent_draws
-from ..campaign.run import ResultSet, ResultSetLock, open_campaign, versions
-from ..campaign.spec import NAME_RE, CampaignSpec, parse_spec, to_toml
+from ..campaign.run import ResultSet, ResultSetLock, open_campaign, start_or_resume, versions
+from ..campaign.spec import NAME_RE, CampaignSpec, parse_spec
+from ..config import to_toml
 from ..errors import SpecError
 from .likelihood import (CONFIDENCE, ess, log_evidence, log_likelihood, normalized, predict, remaining_life,
                          summary)
@@ -43,8 +43,7 @@ def particles_from(samples: pd.DataFrame, stages: pd.DataFrame, obs: Observation
     pred = predict(stages, samples["sample_id"].to_numpy(), obs)
     df = samples[inputs + PAYLOAD].reset_index(drop=True).copy()
     df["log_likelihood"] = log_likelihood(pred, obs, samples["life_cycles"], samples["censored"], samples["status"])
-    for j in range(pred.shape[1]):
-        df[f"predicted_{j}"] = pred[:, j]
+    df = pd.concat([df, pd.DataFrame(pred, columns=[f"predicted_{j}" for j in range(pred.shape[1])])], axis=1)
     df["source"] = pd.array([source] * len(df), dtype="string")
     df["source_sample_id"] = samples["sample_id"].to_numpy(dtype=np.int64)
     return df
@@ -169,8 +168,6 @@ def open_update(prior_dir, obs_path, out_root=None, name: str | None = None, set
     result set ``out_root/<name>/`` (default: beside the prior, named
     ``<prior>.<observation file stem>``), and yield an :class:`Update` to execute.
     Every refusal comes before anything is written."""
-    from ..io import atomic_path
-
     prior_dir = Path(prior_dir).resolve()
     samples, stages, manifest = load_result_set(prior_dir)
     if manifest.get("kind") == "posterior":
@@ -207,28 +204,6 @@ def open_update(prior_dir, obs_path, out_root=None, name: str | None = None, set
               "alive_at_cycles": obs.alive_at_cycles, "settings": asdict(settings) | {"batch_size": batch}}
     record["update_hash"] = hashlib.sha256(json.dumps(
         {k: v for k, v in record.items() if k != "observations_given"}, sort_keys=True).encode()).hexdigest()[:16]
-    with ResultSetLock(rs):
-        if rs.dir.exists() and not rs.dir.is_dir():
-            raise SpecError("out_root", str(rs.dir), "exists and is not a directory")
-        exists = rs.dir.is_dir() and any(rs.dir.iterdir())
-        if exists and overwrite:
-            if not (rs.dir / "update.json").is_file():
-                raise SpecError("overwrite", str(rs.dir), "not a taichi-wear posterior; refusing to delete it")
-            shutil.rmtree(rs.dir)
-            exists = False
-        if exists and not resume:
-            raise SpecError("out_root", str(rs.dir), "holds a result set already; pass --resume or --overwrite")
-        if exists:
-            try:
-                old = json.loads((rs.dir / "update.json").read_text())
-            except (OSError, ValueError):
-                raise SpecError("resume", str(rs.dir), "no readable update.json: not resumable, use --overwrite") from None
-            if old.get("update_hash") != record["update_hash"]:
-                raise SpecError("resume", str(rs.dir), "the prior, observations or settings differ from the "
-                                "interrupted update's")
-            rs.remove_temporaries()
-        else:
-            rs.dir.mkdir(parents=True, exist_ok=True)
-            with atomic_path(rs.dir / "update.json") as tmp:
-                tmp.write_text(json.dumps(record, indent=2))
+    with ResultSetLock(rs, "update"):
+        start_or_resume(rs, "update.json", record, "update_hash", resume, overwrite, "posterior")
         yield Update(prior_dir, spec, prior, obs, obs_text, settings, batch, rs, record, hpc)

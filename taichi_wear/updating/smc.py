@@ -31,7 +31,8 @@ import pandas as pd
 from scipy import stats
 
 from ..campaign.design import cdf, transform
-from ..campaign.spec import SAMPLED_KEYS, CampaignSpec, drawn_inputs
+from ..campaign.spec import CampaignSpec, drawn_inputs
+from ..stage import SAMPLED_INPUTS
 from .likelihood import ess, normalized
 from .settings import SMCSettings
 
@@ -60,7 +61,7 @@ class InputSpace:
         """Rows whose every input lies in its physical range (taichi_wear.limits)."""
         ok = np.ones(len(frame), dtype=bool)
         for k in self.moved:
-            ok &= frame[k].map(SAMPLED_KEYS[k].ok).to_numpy(dtype=bool)
+            ok &= frame[k].map(SAMPLED_INPUTS[k].ok).to_numpy(dtype=bool)
         return ok
 
     def distinct(self, frame: pd.DataFrame) -> int:

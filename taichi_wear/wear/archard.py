@@ -12,7 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..layouts import WearIntegral
+from ..choices import WEAR_MODELS
+from ..layouts import HertzConst, WearIntegral
 
 # Paper Table 3: wear coefficients [m^2/N] of the reciprocating tests (Sec. 3.1): 30 N at
 # 2, 3, 4, 5 Hz, then 3 Hz at 10, 30, 50, 70 N (3 Hz at 30 N appears in both series).
@@ -39,6 +40,15 @@ def hertz_half_width_m(force_N, radius_m, face_width_m, e_star_Pa):
 def hertz_peak_pressure_Pa(force_N, half_width_m, face_width_m):
     """p0 = 2 F / (pi a B) (Eq. 18)."""
     return 2 * np.asarray(force_N) / (np.pi * half_width_m * face_width_m)
+
+
+def hertz_constants(effective_modulus_Pa: float, face_width_m: float, line_sp_m: float, line_rp_m: float):
+    """[HertzConst]: lengths of the lines of action (m) and the coefficients of the Hertz line
+    contact of :mod:`taichi_wear.wear.archard` (Eq. 18): half-width a = sqrt(HALF_WIDTH_SQ F R)
+    and peak pressure p0 = PEAK F / a."""
+    return HertzConst.pack(line_sp=line_sp_m, line_rp=line_rp_m,
+                           half_width_sq=float(hertz_half_width_m(1.0, 1.0, face_width_m, effective_modulus_Pa)) ** 2,
+                           peak=float(hertz_peak_pressure_Pa(1.0, 1.0, face_width_m)))
 
 
 def sliding_distance_m(half_width_m, v_self_m_per_s, v_other_m_per_s):
@@ -73,7 +83,6 @@ def engagements_per_sun_revolution(z_sun: int, z_planet: int, z_ring: int, n_pla
     return np.array([n_planets * (1 - 1 / i), planet, planet, n_planets / i])
 
 
-WEAR_MODELS = ("improved", "classic", "integral")
 
 
 def wear_per_pass(integrals: np.ndarray, passes: float, model: str) -> np.ndarray:
@@ -98,65 +107,3 @@ def wear_per_pass(integrals: np.ndarray, passes: float, model: str) -> np.ndarra
             p = np.where(W[..., WearIntegral.PASSES] > 0,
                          W[..., WearIntegral.P0_PASSES] / W[..., WearIntegral.PASSES], 0.0)
     return p * slide
-
-
-def _ellipse_area(u):
-    """A(u) = int_0^u sqrt(1 - x^2) dx = (u sqrt(1 - u^2) + asin u) / 2, u in [-1, 1]."""
-    u = np.clip(u, -1.0, 1.0)
-    return 0.5 * (u * np.sqrt(1.0 - u * u) + np.arcsin(u))
-
-
-def _ellipse_moment(u):
-    """M(u) = int_0^u x sqrt(1 - x^2) dx + 1/3 = -(1 - u^2)^(3/2) / 3 (up to a constant)."""
-    u = np.clip(u, -1.0, 1.0)
-    return -((1.0 - u * u) ** 1.5) / 3.0
-
-
-def contact_averaged_deviation_m(profile_m, grid_row, rho_m, half_width_roll_m):
-    """The profile deviation a line contact sees [m]: the flank's wear depth averaged over the
-    Hertz zone centred at roll ``rho_m`` and weighted by its elliptical pressure (docs/model.md
-    section 3).  A line contact does not follow a deviation shorter than its width 2a: the
-    elastic contact carries it, not the pair's approach (Johnson, Contact Mechanics, 1985,
-    Ch. 5), so load sharing that took the point value of a profile discretised finer than 2a
-    would feed grid-scale features back into the wear (an ill-posed coupling that does not
-    converge under grid refinement).
-
-    The profile is linear between grid points, so the average is integrated exactly, segment
-    by segment: with u = (x - rho) / h and e = alpha + beta u on a segment,
-    int sqrt(1 - u^2) e du = alpha [A] + beta [M] (``_ellipse_area``, ``_ellipse_moment``).
-    ``half_width_roll_m`` is the half-width in roll on this flank, a r_b / rho
-    (ds = rho / r_b drho); the part of the zone beyond the active flank is left out and the
-    weight renormalised (the tip edge truncates the contact).
-
-    ``profile_m`` [B, n_prof]; ``rho_m`` and ``half_width_roll_m`` broadcast to [B, n]."""
-    from ..layouts import FlankGrid
-
-    B, n = profile_m.shape
-    rho = np.broadcast_to(np.asarray(rho_m, dtype=float), (B,) + np.shape(rho_m)[1:])
-    h = np.broadcast_to(np.asarray(half_width_roll_m, dtype=float), rho.shape)
-    x0, dx = grid_row[FlankGrid.ROLL0], grid_row[FlankGrid.DROLL]
-    seg = np.floor((rho - x0) / dx).astype(np.int64)  # the segment holding the centre
-    reach = int(np.ceil(np.max(h) / dx)) + 1
-    rows = np.arange(B).reshape((B,) + (1,) * (rho.ndim - 1))
-    num = np.zeros(rho.shape)
-    den = np.zeros(rho.shape)
-    for k in range(-reach, reach + 1):
-        j = seg + k
-        ok = (j >= 0) & (j <= n - 2)
-        jj = np.clip(j, 0, n - 2)
-        xa = x0 + jj * dx
-        ua = np.clip((xa - rho) / h, -1.0, 1.0)
-        ub = np.clip((xa + dx - rho) / h, -1.0, 1.0)
-        ea, eb = profile_m[rows, jj], profile_m[rows, jj + 1]
-        # e on the segment as alpha + beta u: e = ea + (eb - ea) (x - xa) / dx, x = rho + h u
-        beta = (eb - ea) * h / dx
-        alpha = ea + (eb - ea) * (rho - xa) / dx
-        area = np.where(ok, _ellipse_area(ub) - _ellipse_area(ua), 0.0)
-        moment = np.where(ok, _ellipse_moment(ub) - _ellipse_moment(ua), 0.0)
-        num += alpha * area + beta * moment
-        den += area
-    from ..stiffness.reference import flank_wear_at
-
-    point = flank_wear_at(profile_m, grid_row, rho)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(den > 1e-12, num / den, point)

@@ -19,17 +19,7 @@ import numpy as np
 
 from ..backend import ti
 from ..layouts import FlankGrid, HertzConst, WearIntegral
-from ..stiffness.kernels import func_flank_wear
-from .archard import hertz_half_width_m, hertz_peak_pressure_Pa
-
-
-def hertz_constants(effective_modulus_Pa: float, face_width_m: float, line_sp_m: float, line_rp_m: float):
-    """[HertzConst]: lengths of the lines of action (m) and the coefficients of the Hertz line
-    contact of :mod:`taichi_wear.wear.archard` (Eq. 18): half-width a = sqrt(HALF_WIDTH_SQ F R)
-    and peak pressure p0 = PEAK F / a."""
-    return HertzConst.pack(line_sp=line_sp_m, line_rp=line_rp_m,
-                           half_width_sq=float(hertz_half_width_m(1.0, 1.0, face_width_m, effective_modulus_Pa)) ** 2,
-                           peak=float(hertz_peak_pressure_Pa(1.0, 1.0, face_width_m)))
+from ..deviation.kernels import func_deviation_at
 
 
 @ti.func
@@ -105,8 +95,8 @@ def func_accumulate_pair(wprof: ti.template(), wgrid: ti.template(), wpar: ti.te
     if ring_mesh:
         f1, f2, sgn, line, r_b1 = 3, 2, -1.0, wpar[HertzConst.LINE_RP], r_b_ring
     rho2 = sgn * (line - rho1)
-    r1 = rho1 - sgn * func_flank_wear(wprof, wgrid, b, f1, rho1)
-    r2 = rho2 - func_flank_wear(wprof, wgrid, b, f2, rho2)
+    r1 = rho1 - sgn * func_deviation_at(wprof, wgrid, b, f1, rho1)
+    r2 = rho2 - func_deviation_at(wprof, wgrid, b, f2, rho2)
     R = r1 * r2 / (sgn * r2 + r1)  # Eq. 18, worn radii
     hw = ti.sqrt(wpar[HertzConst.HALF_WIDTH_SQ] * force * R)  # Hertz half-width
     p0 = wpar[HertzConst.PEAK] * force / hw

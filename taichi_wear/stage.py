@@ -1,0 +1,155 @@
+"""The fixed part of a run, built once, and the record of what varies per sample.
+
+A :class:`Stage` is the *Info* of the Info/State split of batched engines (Genesis
+``array_class``): everything about the planetary stage that no sample, stage of wear or
+time step changes -- the checked geometry, its flank grids and Hertz constants, the designed
+relief, the engagements per revolution and the planet load per unit torque.  It is built
+once per run from a validated gear set (:meth:`Stage.build`, which is also the gear set's
+physics check) and handed down by name: the stiffness tables, the dynamics problem and the
+coupled loop take the stage, never the raw gear set, and nothing below re-derives it.
+
+:class:`SampleInputs` carries every per-sample input of a batch, [B] each.  The inputs a
+campaign may sample are its fields less the speed (one time step per batch), with the
+physical range of each (:data:`SAMPLED_INPUTS`): adding a sampled input is adding a field
+here and reading it where the physics uses it.
+
+Units are in the names (SI).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields
+
+import numpy as np
+
+from . import limits as L
+from .deviation import flank_grid, relief_profiles_m
+from .geometry import PlanetaryGeometry, check_buildable
+from .wear.archard import effective_modulus_Pa, engagements_per_sun_revolution, hertz_constants
+
+
+@dataclass(frozen=True)
+class SampleInputs:
+    """Per-sample inputs of a batch, each [B] float64.
+
+    ``sun_only`` is a switch (1: only the sun wears, paper Figs. 11-12; 0: every flank);
+    ``relief_scale`` multiplies the gear set's relief amounts (manufacturing scatter; 1 = as
+    designed)."""
+
+    input_torque_Nm: np.ndarray
+    input_speed_rpm: np.ndarray
+    friction_coefficient: np.ndarray
+    mesh_damping_ratio: np.ndarray
+    friction_velocity_scale_m_per_s: np.ndarray
+    wear_coefficient_m2_per_N: np.ndarray
+    sun_only: np.ndarray
+    relief_scale: np.ndarray
+
+    @classmethod
+    def from_gearset(cls, gs, batch: int = 1, **overrides) -> "SampleInputs":
+        """The gear set's own values (operating point, contact, wear), all flanks wearing, the
+        relief as designed, each overridden by a scalar or a [batch] array of ``overrides``."""
+        unknown = set(overrides) - {f.name for f in fields(cls)}
+        if unknown:
+            raise TypeError(f"SampleInputs has no input {sorted(unknown)}")
+        base = dict(input_torque_Nm=gs.operating.input_torque_Nm,
+                    input_speed_rpm=gs.operating.input_speed_rpm,
+                    friction_coefficient=gs.mesh.friction_coefficient,
+                    mesh_damping_ratio=gs.mesh.damping_ratio,
+                    friction_velocity_scale_m_per_s=gs.mesh.friction_velocity_scale_m_per_s,
+                    wear_coefficient_m2_per_N=gs.mesh.wear_coefficient_m2_per_N,
+                    sun_only=0.0, relief_scale=1.0)
+        base.update(overrides)
+        return cls(**{k: np.broadcast_to(np.asarray(v, dtype=float), (batch,)).copy() for k, v in base.items()})
+
+    def __len__(self) -> int:
+        return len(self.input_torque_Nm)
+
+    def repeat(self, n: int) -> "SampleInputs":
+        """Every sample's row repeated ``n`` times, sample-major (sample x n + j)."""
+        return SampleInputs(**{f.name: np.repeat(getattr(self, f.name), n) for f in fields(self)})
+
+
+# the inputs a campaign may sample per sample, each with its physical range (taichi_wear.limits);
+# the speed is not among them: a batch shares one time step
+SAMPLED_INPUTS = {
+    "input_torque_Nm": L.INPUT_TORQUE_NM,
+    "friction_coefficient": L.FRICTION_COEFFICIENT,
+    "mesh_damping_ratio": L.MESH_DAMPING_RATIO,
+    "friction_velocity_scale_m_per_s": L.FRICTION_VELOCITY_SCALE_M_PER_S,
+    "wear_coefficient_m2_per_N": L.WEAR_COEFFICIENT_M2_PER_N,
+    "sun_only": L.SWITCH,
+    "relief_scale": L.RELIEF_SCALE,
+}
+assert set(SAMPLED_INPUTS) == {f.name for f in fields(SampleInputs)} - {"input_speed_rpm"}
+
+
+@dataclass(frozen=True, eq=False)
+class Stage:
+    """The checked, fixed data of one planetary stage (involute or lumped), built once per run.
+
+    ``geometry`` is None for a lumped gear set (no teeth), and so is everything derived from
+    tooth geometry.  The flank grids and the relief depend on the grid's resolution and are
+    built once per resolution on first use (:meth:`flank_grid`, :meth:`relief_m`)."""
+
+    gearset: object
+    geometry: PlanetaryGeometry | None
+    effective_modulus_Pa: float | None       # E* of the Hertz line contact (paper Eq. 18)
+    hertz: np.ndarray | None                 # [HertzConst] constants of the wear integrals (Eq. 18)
+    engagements_per_rev: np.ndarray | None   # [4] engagements of one flank per sun revolution (Eq. 19)
+    planet_load_N_per_Nm: float | None       # nominal planet load per unit sun torque, 1 / (N r_bs) [N/(N m)]
+    _per_grid: dict = field(default_factory=dict, repr=False)
+
+    @classmethod
+    def build(cls, gs) -> "Stage":
+        """The stage of a validated gear set; an involute set that cannot be built (undercut,
+        pointed tips, interference, overlapping planets, ...) is refused here with a
+        :class:`~taichi_wear.errors.SpecError` naming the key (the gear set's physics check)."""
+        if gs.kind != "involute":
+            return cls(gs, None, None, None, None, None)
+        geo = check_buildable(gs)  # builds the geometry, once
+        mat = gs.material
+        e_star = effective_modulus_Pa(mat.youngs_modulus_Pa, mat.poisson_ratio)
+        return cls(gs, geo, e_star,
+                   hertz_constants(e_star, geo.face_width_m, geo.sp.line_of_action_m, geo.rp.line_of_action_m),
+                   engagements_per_sun_revolution(gs.sun.teeth, gs.planet.teeth, gs.ring.teeth, gs.n_planets),
+                   geo.nominal_planet_load_N(1.0))
+
+    @property
+    def involute(self) -> bool:
+        return self.geometry is not None
+
+    @property
+    def n_planets(self) -> int:
+        return self.gearset.n_planets
+
+    @property
+    def has_relief(self) -> bool:
+        """Whether the gear set has profile modifications (tip or root relief)."""
+        return self.involute and self.gearset.modifications.any
+
+    def nominal_planet_load_N(self, sun_torque_Nm):
+        """Static load per planet along the line of action, T / (N r_bs) [N]."""
+        return self.geometry.nominal_planet_load_N(sun_torque_Nm)
+
+    def _grid_data(self, n_profile: int) -> dict:
+        if n_profile not in self._per_grid:
+            geo = self.geometry
+            self._per_grid[n_profile] = {
+                "grid": flank_grid(geo, n_profile),
+                "roll": np.stack([f.grid(n_profile) for f in geo.flanks]),
+                "relief": relief_profiles_m(geo, self.gearset.modifications, n_profile) if self.has_relief else None,
+            }
+        return self._per_grid[n_profile]
+
+    def flank_grid(self, n_profile: int) -> np.ndarray:
+        """[4, FlankGrid] of the flank grids of ``n_profile`` points."""
+        return self._grid_data(n_profile)["grid"]
+
+    def flank_roll_m(self, n_profile: int) -> np.ndarray:
+        """[4, n_profile] roll distances of the grid points [m]."""
+        return self._grid_data(n_profile)["roll"]
+
+    def relief_m(self, n_profile: int) -> np.ndarray | None:
+        """[4, n_profile] designed relief of every flank on its grid [m] (None: no relief)."""
+        return self._grid_data(n_profile)["relief"]
