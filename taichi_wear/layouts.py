@@ -4,12 +4,22 @@ two things.  A member's value is its column; ``Layout.pack(**columns)`` builds t
 from named columns (every member given, none extra), and kernels index with the members
 themselves (``par[b, SampleParam.TORQUE]``), which Taichi folds to constants.
 
+The flat vectors of the dynamics kernel whose length depends on the number of planets N and
+of pair slots S (the recorded channels, one recorded instant, the right-hand-side
+diagnostics) are laid out by :class:`Channels`, :class:`RecordRow` and :class:`DiagRow`:
+:class:`Block` s of rows back to back, built once per (N, S) and read by the kernels under
+``ti.static``, so every row is a compile-time constant and the channel names derive from the
+same blocks.
+
 The batch axis, where an array has one, is always first.
 """
 
 from __future__ import annotations
 
 import enum
+import functools
+from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 
@@ -136,3 +146,211 @@ class WearIntegral(Layout):
     PASSES = 3      # passes of the contact over the point [-]
     P0_PASSES = 4   # peak pressure x passes [Pa]
     P_SLIDE_DT = 5  # int p |v_slide| dt [Pa m]
+
+
+class ContactSample(Layout):
+    """One time step of a contact on one flank, [n_t, size]: the contact history of
+    ``wear.kernels.integrals_from_history``."""
+
+    ROLL = 0        # contact centre, roll distance on the flank [m]
+    HALF_WIDTH = 1  # Hertz half-width a [m] (Eq. 18)
+    PEAK = 2        # Hertz peak pressure p0 [Pa] (Eq. 18)
+    SLIDE = 3       # |v_slide| [m/s]
+
+
+class PairTable(Layout):
+    """The tables the dynamics kernel interpolates along the path of contact of each mesh type,
+    [B, 2, n_tab, size] (``dynamics.simulate.MeshTables``)."""
+
+    STIFFNESS = 0   # pair stiffness k(rho) [N/m]
+    ERROR = 1       # profile error e(rho) [m] (Eq. 20)
+
+
+class CosSin(Layout):
+    """Cosine and sine of an angle: the mesh angles of ``PlanetaryModel.mesh_row_parameters``
+    [2N, size], and the Fourier sums of the DTE harmonics [B, 2, N_HARM, size]."""
+
+    COS = 0
+    SIN = 1
+
+
+# -- stiffness: one tooth's beam (stiffness/tooth.py, stiffness/kernels.py, stiffness/reference.py)
+
+class ToothParam(Layout):
+    """Constants of one tooth for the potential-energy integrals (paper Eqs. 9-15;
+    ``stiffness.tooth.tooth_parameters``), [n_teeth, size]."""
+
+    RB = 0          # base radius r_b [m]
+    A2 = 1          # half base angle alpha_2 [rad]
+    INTERNAL = 2    # 1.0 internal (ring) tooth, 0.0 external
+    ALPHA_ROOT = 3  # profile pressure angle where the involute starts at the root end [rad] (0: base circle)
+    X_ROOT = 4      # centre-line coordinate X of the root end of the beam [m]
+    ROOT_LEN = 5    # length of the straight part between root and base circle [m] (0: none)
+    ROOT_HALF = 6   # half thickness of the straight part, r_b sin(alpha_2) [m]
+    FL = 7          # Sainsot L* [-] (Eq. 15)
+    FM = 8          # Sainsot M* [-]
+    FP = 9          # Sainsot P* [-]
+    FQ = 10         # Sainsot Q* [-]
+    SF = 11         # root-circle arc S_f = 2 r_f theta_f [m]
+    RF = 12         # root radius r_f [m]
+    HAS_FILLET = 13  # 1.0 with a fillet-foundation term (Eq. 15), 0.0 rigid rim (ring)
+
+
+class BeamContact(Layout):
+    """Wear-independent geometry of the contact on one tooth's beam (paper Eqs. 9-14;
+    ``stiffness.tooth.beam_sections``), [n_s, (n_teeth,) size]."""
+
+    XC = 0          # centre-line coordinate of the load X_c [m]
+    HC = 1          # half thickness at the contact h_c [m]
+    COS_G = 2       # cos of the load angle gamma [-]
+    SIN_G = 3       # sin gamma [-]
+    TAN_G = 4       # tan gamma [-]
+
+
+class BeamSection(Layout):
+    """One Gauss-Legendre node of the involute part of the beam (``stiffness.tooth.beam_sections``),
+    [n_s, (n_teeth,) nq, size]."""
+
+    X = 0           # centre-line coordinate X [m]
+    H = 1           # unworn half thickness h [m]
+    ROLL = 2        # flank roll distance of the section rho = r_b tan(alpha) [m]
+    WEIGHT = 3      # quadrature weight w_q dX/dalpha span [m]
+
+
+class Compliance(Layout):
+    """The compliance terms of one tooth, [B, n_s, n_teeth, size] (paper Eqs. 9-15)."""
+
+    BENDING = 0     # 1/k_b [m/N] (Eqs. 9, 11)
+    SHEAR = 1       # 1/k_s [m/N] (Eq. 12)
+    AXIAL = 2       # 1/k_a [m/N] (Eq. 13)
+    FILLET = 3      # 1/k_f fillet foundation [m/N] (Eq. 15, Sainsot et al. 2004)
+
+
+# -- dynamics: flat vectors whose length depends on N planets and S pair slots (dynamics/kernels.py)
+
+@dataclass(frozen=True)
+class Block:
+    """``count`` entries of ``width`` rows each, back to back from row ``start`` of a flat
+    vector: ``block[i]`` is the row of entry i, ``block[i, c]`` column c of entry i (c a
+    :class:`Layout` member, for ``width`` = its size).  An entry or column out of range
+    raises (in a kernel: at compile time)."""
+
+    start: int
+    count: int
+    width: int = 1
+
+    @property
+    def size(self) -> int:
+        return self.count * self.width
+
+    @property
+    def stop(self) -> int:
+        return self.start + self.size
+
+    @property
+    def rows(self) -> range:
+        return range(self.start, self.stop)
+
+    def __getitem__(self, key) -> int:
+        i, c = key if isinstance(key, tuple) else (key, 0)
+        if not (0 <= i < self.count and 0 <= c < self.width):
+            raise IndexError(f"entry {key!r} of a block of {self.count} x {self.width}")
+        return int(self.start + i * self.width + c)
+
+
+def _stack(cls, **blocks: tuple[int, int]):
+    """A ``cls`` (a NamedTuple of Blocks and ``size``) with the blocks (count, width) back to back
+    in the order of its fields, no gap and no overlap, and ``size`` the rows of them all."""
+    if set(blocks) != set(cls._fields[:-1]):
+        raise ValueError(f"{cls.__name__}: blocks {sorted(blocks)} are not {cls._fields[:-1]}")
+    out, at = {}, 0
+    for name in cls._fields[:-1]:
+        count, width = blocks[name]
+        out[name] = Block(at, count, width)
+        at += count * width
+    return cls(**out, size=at)
+
+
+# the name of channel n of each block of Channels (one name: a block of one channel)
+_CHANNEL_NAMES = {"force_sp": "force_sp_{n}_N", "force_rp": "force_rp_{n}_N", "dte_sp": "dte_sp_{n}_m",
+                  "dte_rp": "dte_rp_{n}_m", "sun_velocity_x": "sun_velocity_x_m_per_s",
+                  "sun_velocity_y": "sun_velocity_y_m_per_s", "gear_ratio": "gear_ratio",
+                  "load_sharing_dynamic": "load_sharing_dynamic_{n}", "load_sharing_static": "load_sharing_static_{n}"}
+
+
+class Channels(NamedTuple):
+    """The recorded channels of a dynamic run with N planets, in row order: one row of the
+    statistics [B, size, Stat] and one column of the series [B, n_rec, size] each, named by
+    :meth:`names` (``DynamicsResult.channels``); docs/model.md section 4.  (A NamedTuple,
+    which ``ti.static`` takes.)"""
+
+    force_sp: Block              # [N] sun-planet mesh force F of planet n [N] (Eq. 20)
+    force_rp: Block              # [N] ring-planet mesh force of planet n [N]
+    dte_sp: Block                # [N] sun-planet mesh deflection delta = J q (DTE) [m]
+    dte_rp: Block                # [N] ring-planet mesh deflection [m]
+    sun_velocity_x: Block        # [1] sun vibration velocity x, carrier frame [m/s]
+    sun_velocity_y: Block        # [1] y [m/s]
+    gear_ratio: Block            # [1] (w_s + du_s/r_bs) / (w_c + du_c/r_c) [-]
+    load_sharing_dynamic: Block  # [N] F_sp,n / sum F_sp [-] (paper Sec. 3.4)
+    load_sharing_static: Block   # [N] K_sp,n / sum K_sp, geometric stiffness [-]
+    size: int
+
+    def names(self) -> list[str]:
+        """The channel of every row, in row order."""
+        out = []
+        for name in self._fields[:-1]:
+            blk, fmt = getattr(self, name), _CHANNEL_NAMES[name]
+            if blk.count > 1 and "{n}" not in fmt:
+                raise ValueError(f"channels of {name} need a planet index in their name")
+            out += [fmt.format(n=n) for n in range(blk.count)]
+        return out
+
+
+class RecordRow(NamedTuple):
+    """One recorded instant of the dynamics kernel (``record_values``), N planets, S pair
+    slots per mesh.  (A NamedTuple, which ``ti.static`` takes.)"""
+
+    channels: Block   # the channels, channel_layout(N) rows [their units]
+    power: Block      # the powers of the energy balance, Energy members [W]
+    contacts: Block   # with wear, pair slot k = S m + i of mesh m (PairContact columns); else empty
+    size: int
+
+
+class DiagRow(NamedTuple):
+    """Diagnostics of one right-hand-side evaluation of the dynamics kernel (``rhs``), N
+    planets, S pair slots; mesh m < N is planet m's sun-planet mesh, m >= N planet m - N's
+    ring-planet mesh.  (A NamedTuple, which ``ti.static`` takes.)"""
+
+    force: Block           # [2N] mesh force F_m [N] (Eq. 20)
+    deflection: Block      # [2N] mesh deflection delta_m = J_m q [m]
+    stiffness: Block       # [2N] geometric stiffness, sum of the pair stiffnesses in contact [N/m]
+    friction_power: Block  # [1] sliding friction loss, sum of -f v_slide [W]
+    damping_power: Block   # [1] mesh damping loss [W]
+    contacts: Block        # with wear, pair slot k = S m + i of mesh m (PairContact columns); else empty
+    size: int
+
+
+@functools.lru_cache(maxsize=None)
+def channel_layout(n_planets: int) -> Channels:
+    """The recorded channels with ``n_planets`` planets."""
+    N = n_planets
+    return _stack(Channels, force_sp=(N, 1), force_rp=(N, 1), dte_sp=(N, 1), dte_rp=(N, 1), sun_velocity_x=(1, 1),
+                  sun_velocity_y=(1, 1), gear_ratio=(1, 1), load_sharing_dynamic=(N, 1), load_sharing_static=(N, 1))
+
+
+@functools.lru_cache(maxsize=None)
+def record_layout(n_planets: int, slots: int, wear: bool) -> RecordRow:
+    """One recorded instant with ``n_planets`` planets, ``slots`` pair slots per mesh, and the
+    pair contacts if ``wear``."""
+    n_slots = 2 * n_planets * slots if wear else 0
+    return _stack(RecordRow, channels=(channel_layout(n_planets).size, 1), power=(Energy.size(), 1),
+                  contacts=(n_slots, PairContact.size()))
+
+
+@functools.lru_cache(maxsize=None)
+def diag_layout(n_planets: int, slots: int, wear: bool) -> DiagRow:
+    """The right-hand-side diagnostics with ``n_planets`` planets, ``slots`` pair slots per
+    mesh, and the pair contacts if ``wear``."""
+    n_mesh, n_slots = 2 * n_planets, (2 * n_planets * slots if wear else 0)
+    return _stack(DiagRow, force=(n_mesh, 1), deflection=(n_mesh, 1), stiffness=(n_mesh, 1), friction_power=(1, 1),
+                  damping_power=(1, 1), contacts=(n_slots, PairContact.size()))

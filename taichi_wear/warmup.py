@@ -23,9 +23,12 @@ def warm_up(n_planets: int = 4) -> None:
     from .dynamics.simulate import DynamicsProblem
 
     DynamicsProblem(gs).run(1, 1, steps_per_period=128)
+    from .layouts import ContactSample, FlankGrid
     from .wear.kernels import integrals_from_history
 
-    integrals_from_history(np.zeros((1, 4)) + 1e-3, 0, 0.02, 1.0, 1e-6, np.array([[0.0, 1e-3, 1e3]] * 4), 2)
+    hist = ContactSample.pack(roll=[1e-3], half_width=1e-3, peak=1e-3, slide=1e-3)
+    grid = FlankGrid.pack(roll0=np.zeros(4), droll=1e-3, inv_droll=1e3)
+    integrals_from_history(hist, 0, 0.02, 1.0, 1e-6, grid, 2)
 
 
 def main() -> None:

@@ -136,14 +136,140 @@ def test_layouts_pack_by_name():
         SampleParam.pack(torque=1.0)
 
 
+# the packed arrays of taichi_wear/layouts.py, by the names the package gives them (host, kernels,
+# NumPy references): their columns are layout members, never numbers
+PACKED = {"par", "pl", "info", "minfo", "minfo_l", "wacc", "integrals", "W", "out", "contact", "section", "sec",
+          "rec", "diag", "scratch", "wpar", "wgrid", "grid", "grid_row", "stats", "energy", "rg", "rg_l", "geo",
+          "geo_l", "tab", "harm", "mcs", "mcs_l", "pcs", "pcs_l", "hist", "history", "pairs", "hertz"}
+
+
+def _int_literal(node) -> bool:
+    if isinstance(node, ast.UnaryOp) and isinstance(node.op, ast.USub):
+        node = node.operand
+    return isinstance(node, ast.Constant) and type(node.value) is int
+
+
+def _holds(node, pred) -> bool:
+    """pred holds for ``node`` or a node inside it, not looking into nested subscripts (each
+    subscript is checked on its own: ``diag[D.force[0]]`` is a Block entry, not a column)."""
+    stack = [node]
+    while stack:
+        n = stack.pop()
+        if pred(n):
+            return True
+        if not isinstance(n, ast.Subscript):
+            stack.extend(ast.iter_child_nodes(n))
+    return False
+
+
+def _planet_offset(n) -> bool:
+    """``k * N``: a block offset computed from the number of planets (``rec[4 * N + 3 + n]``)."""
+    return (isinstance(n, ast.BinOp) and isinstance(n.op, ast.Mult)
+            and any(isinstance(s, ast.Name) and s.id == "N" for s in (n.left, n.right))
+            and any(_int_literal(s) for s in (n.left, n.right)))
+
+
+def _name(node):
+    return node.id if isinstance(node, ast.Name) else node.attr if isinstance(node, ast.Attribute) else None
+
+
+def positional_packing(source: str) -> list[str]:
+    """Every place in ``source`` that packs or reads an array by position: a packed array's
+    column (last index) given by number (``out[b, s, k, 0]``, ``harm[..., 1]``) or by a slice
+    with a numeric bound (``par[P_FL:P_FQ + 1]``); an index computed as a multiple of the
+    number of planets N (``diag[6 * N + 1]``, ``mcs[2 * N + n, 0]``: the blocks of
+    layouts.diag_layout etc.); and index names made by unpacking a range
+    (``P_RB, P_A2, ... = range(14)``)."""
+    bad = []
+    for node in ast.walk(ast.parse(source)):
+        if (isinstance(node, ast.Assign) and isinstance(node.value, ast.Call) and _name(node.value.func) == "range"
+                and any(isinstance(t, (ast.Tuple, ast.List)) for t in node.targets)):
+            bad.append(f"{node.lineno}: {ast.unparse(node)}")
+        elif isinstance(node, ast.Subscript):
+            idx = node.slice.elts if isinstance(node.slice, ast.Tuple) else [node.slice]
+            col = idx[-1]
+            numbered = _name(node.value) in PACKED and (
+                _int_literal(col) or isinstance(col, ast.Slice) and any(
+                    b is not None and _holds(b, _int_literal) for b in (col.lower, col.upper)))
+            if numbered or any(_holds(i, _planet_offset) for i in idx):
+                bad.append(f"{node.lineno}: {ast.unparse(node)}")
+    return bad
+
+
 def test_no_positional_packing_left():
-    """The packed arrays are filled and read by layout names: no magic column numbers on the
-    dynamics' parameter, mesh-info and wear-integral arrays in host code or the oracle."""
-    pattern = re.compile(r"\b(par|info|minfo|wacc|integrals|W)\[[^\]]*,\s*\d+\s*\]")
-    for rel in ("dynamics/simulate.py", "dynamics/reference.py", "dynamics/bench.py", "coupled/loop.py", "wear/archard.py",
-                "wear/kernels.py", "dynamics/kernels.py"):
-        text = (PKG / rel).read_text()
-        assert not pattern.search(text), (rel, pattern.search(text).group(0))
+    """Every packed array and recorded channel is filled and read by its named layout
+    (taichi_wear/layouts.py), in every module of the package: host code, kernels, oracles."""
+    files = sorted(PKG.rglob("*.py"))
+    assert len(files) > 30
+    bad = [f"{path.relative_to(ROOT)}:{b}" for path in files for b in positional_packing(path.read_text())]
+    assert not bad, "\n".join(bad)
+
+
+def test_positional_packing_check_catches_numbers():
+    """The check itself can fail: each way of packing by position that the layouts replaced
+    is found, and reading by layout names is not."""
+    for src in ("out[b, s, k, 0] = cb", "hist[k, 3]", "x = harm[..., -1]", "self.par[:, 2]", "c = par[P_FL:P_FQ + 1]",
+                "rec[4 * N + 3 + n] = diag[n] / fsum", "diag[N * 6] = p_fric", "s = mcs[2 * N + n, CosSin.SIN]",
+                "(P_RB, P_A2, P_INTERNAL) = range(3)", "C_XC, C_HC = range(2)"):
+        assert len(positional_packing(src)) == 1, src
+    for src in ("out[b, s, k, Compliance.BENDING] = cb", "rec[R.channels[C.load_sharing_static[n]]] = x",
+                "diag[D.friction_power[0]] = p", "tab[:, mt, i0 + 1]", "for m in range(2 * N):\n    pass",
+                "a = wacc[b, flank, j, WearIntegral.P_DT]", "xs = list(range(3))", "k[:, 0] = 1.0"):
+        assert positional_packing(src) == [], src
+
+
+# production modules that import an oracle (a ``reference`` module), each for a stated reason;
+# no other may
+ORACLE_IMPORTS = {
+    "taichi_wear.stiffness.tvms": "the NumPy backend of mesh_stiffness, and flank_wear_at",
+    "taichi_wear.wear.archard": "flank_wear_at, the point value where the contact average is undefined",
+    "taichi_wear.dynamics.bench": "the NumPy baseline that taichi-wear bench times",
+}
+
+
+def test_oracles_serve_tests_only():
+    """No production module imports a NumPy oracle beyond the listed ones; the wear oracle
+    (wear/reference.py) is imported by tests only."""
+    bad = []
+    for path in sorted(PKG.rglob("*.py")):
+        mod = module_name(path)
+        if mod.endswith(".reference"):
+            continue  # an oracle may build on another
+        for line, target in imports_of(path):
+            if target.endswith(".reference") and mod not in ORACLE_IMPORTS:
+                bad.append(f"{mod}:{line} imports {target}")
+            if target == "taichi_wear.wear.reference":
+                bad.append(f"{mod}:{line} imports the test oracle {target}")
+    assert not bad, "\n".join(bad)
+
+
+def test_dynamics_layouts_tile_their_vectors():
+    """The blocks of the recorded channels, a recorded instant and the diagnostics cover their
+    vectors once each (no gap, no overlap), the channels lead a recorded instant, and every
+    channel has one name."""
+    from taichi_wear.dynamics.kernels import channel_names, n_channels, n_diag, n_record
+    from taichi_wear.layouts import Block, channel_layout, diag_layout, record_layout
+
+    for N in (1, 3, 4, 5):
+        for S in (1, 2, 3):
+            for wear in (False, True):
+                for lay in (channel_layout(N), record_layout(N, S, wear), diag_layout(N, S, wear)):
+                    rows = [r for b in lay[:-1] for r in b.rows]
+                    assert rows == list(range(lay.size)), lay
+                assert record_layout(N, S, wear).channels.rows == range(n_channels(N))
+                assert n_record(N, wear, S) == record_layout(N, S, wear).size
+                assert n_diag(N, wear, S) == diag_layout(N, S, wear).size
+        names = channel_names(N)
+        assert len(names) == len(set(names)) == n_channels(N) == 6 * N + 3
+        C = channel_layout(N)
+        assert names[C.force_rp[N - 1]] == f"force_rp_{N - 1}_N" and names[C.gear_ratio[0]] == "gear_ratio"
+        assert names[C.load_sharing_static[0]] == "load_sharing_static_0"
+    blk = Block(10, 4, 3)
+    assert blk[2, 1] == 17 and blk.stop == 22
+    with pytest.raises(IndexError):
+        blk[4]
+    with pytest.raises(IndexError):
+        blk[0, 3]
 
 
 def test_rk4_tableau_identities():

@@ -10,7 +10,8 @@ from scipy import integrate
 from taichi_wear.geometry import N_FLANKS
 from taichi_wear.stiffness import iso6336, sainsot
 from taichi_wear.stiffness.reference import tooth_compliances
-from taichi_wear.stiffness.tooth import (P_ROOT_LEN, gauss_legendre, tooth_parameters)
+from taichi_wear.layouts import Compliance, ToothParam
+from taichi_wear.stiffness.tooth import gauss_legendre, tooth_parameters
 from taichi_wear.stiffness.tvms import flank_grid, mesh_stiffness
 
 N_PROF = 41
@@ -38,7 +39,7 @@ def test_kernel_equals_reference_every_term(geo, chen, rng, mesh):
     # float64, same operations in a different order: 1e-9 relative is ~1e6 ulp of margin
     assert np.all(np.abs(ca[nonzero] - cb[nonzero]) <= 1e-9 * np.abs(cb[nonzero]))
     assert np.all(ca[~nonzero] == 0)
-    for term in range(4):  # every term is exercised
+    for term in Compliance:  # every term is exercised
         assert np.any(cb[..., 1, term] > 0)
     assert np.allclose(a.pair_stiffness_N_per_m, b.pair_stiffness_N_per_m, rtol=1e-9, atol=0)
 
@@ -61,7 +62,7 @@ def test_involute_part_matches_tian_formulation(geo, chen):
                    chen.material.poisson_ratio, geo.face_width_m)
     tooth = geo.sun
     par = tooth_parameters(tooth)
-    par[P_ROOT_LEN] = 0.0  # involute part only
+    par[ToothParam.ROOT_LEN] = 0.0  # involute part only
     a2 = tooth.half_base_angle_rad
     nodes, weights = gauss_legendre(64)
     zero = np.zeros((1, N_FLANKS, 2))
@@ -77,9 +78,9 @@ def test_involute_part_matches_tian_formulation(geo, chen):
         ka = integrate.quad(lambda a: (a2 - a) * math.cos(a) * math.sin(a1) ** 2
                             / (2 * E * B * den(a)), -a1, a2, epsabs=0)[0]
         # 64-point Gauss on a smooth integrand: agreement to 1e-10 relative
-        assert ours[0] == pytest.approx(kb / tooth.base_radius_m * tooth.base_radius_m, rel=1e-10)
-        assert ours[1] == pytest.approx(ks, rel=1e-10)
-        assert ours[2] == pytest.approx(ka, rel=1e-10)
+        assert ours[Compliance.BENDING] == pytest.approx(kb / tooth.base_radius_m * tooth.base_radius_m, rel=1e-10)
+        assert ours[Compliance.SHEAR] == pytest.approx(ks, rel=1e-10)
+        assert ours[Compliance.AXIAL] == pytest.approx(ka, rel=1e-10)
 
 
 def test_sainsot_check_point():

@@ -8,6 +8,7 @@ import pytest
 
 from taichi_wear.coupled import reproduce as R
 from taichi_wear.gearset import load_gearset
+from taichi_wear.layouts import ContactSample, WearIntegral
 from taichi_wear.stiffness.tvms import flank_grid
 from taichi_wear.wear import archard
 from taichi_wear.coupled.loop import WearSettings, run_coupled, stages_frame
@@ -58,7 +59,7 @@ def _constant_pass(geo, flank=0, steps_per_half_width=40.0):
     h_max = a * r_b / f.roll_min_m
     dt = h_max / V / steps_per_half_width
     n = int((f.roll_max_m + 0.002 - rho) / (V * dt))
-    hist = np.stack([rho + V * dt * np.arange(n), np.full(n, a), np.full(n, p0), np.full(n, v_sl)], axis=1)
+    hist = ContactSample.pack(roll=rho + V * dt * np.arange(n), half_width=a, peak=p0, slide=v_sl)
     wacc = integrals_from_history(hist, flank, r_b, V, dt, grid, 41)
     return wacc, dict(a=a, p0=p0, v_sl=v_sl, V=V, r_b=r_b, roll=f.grid(41))
 
@@ -75,7 +76,7 @@ def test_constant_load_pass_is_analytic(geo):
     integral = k * engagements * wear_per_pass(wacc, 1.0, "integral")[0, 0]
     classic = k * engagements * wear_per_pass(wacc, 1.0, "classic")[0, 0]
     # the kernel integrates each step exactly for a linearly moving centre: 1e-9
-    assert np.allclose(wacc[0, 0, :, 3], 1.0, rtol=1e-9)  # exactly one pass everywhere
+    assert np.allclose(wacc[0, 0, :, WearIntegral.PASSES], 1.0, rtol=1e-9)  # exactly one pass everywhere
     assert np.allclose(improved, expected, rtol=1e-9)
     assert np.allclose(integral, improved, rtol=1e-9)   # constant load: the two coincide
     assert np.allclose(classic, 4 / math.pi * improved, rtol=1e-9)  # peak vs mean pressure

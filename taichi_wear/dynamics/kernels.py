@@ -24,7 +24,8 @@ the optimisers simplify floating-point expressions within a sample (1.8x).
 import functools
 
 from ..backend import ti
-from ..layouts import Energy, GeoScalar as G, MeshInfo as MI, PairContact, RowScalar as R, SampleParam as P, Stat
+from ..layouts import (CosSin, Energy, GeoScalar as G, MeshInfo as MI, PairContact, PairTable, RowScalar as R,
+                       SampleParam as P, Stat, channel_layout, diag_layout, record_layout)
 from ..wear.kernels import func_accumulate_pair
 from .rk4 import RK4
 
@@ -32,26 +33,26 @@ N_HARM = 5  # DTE harmonics recorded (1 ... N_HARM x mesh frequency)
 
 
 def n_channels(n_planets: int) -> int:
-    return 6 * n_planets + 3
+    """Recorded channels (``layouts.channel_layout``)."""
+    return channel_layout(n_planets).size
 
 
 def n_diag(n_planets: int, wear: bool, slots: int) -> int:
-    """Rows of the RHS diagnostics: mesh force, deflection, stiffness (2N each), friction and
-    damping power, and with ``wear`` roll, load and sliding speed of every pair slot."""
-    return 6 * n_planets + 2 + (2 * n_planets * slots * PairContact.size() if wear else 0)
+    """Rows of the RHS diagnostics (``layouts.diag_layout``): mesh force, deflection,
+    stiffness (2N each), friction and damping power, and with ``wear`` roll, load and sliding
+    speed of every pair slot."""
+    return diag_layout(n_planets, slots, wear).size
 
 
 def n_record(n_planets: int, wear: bool, slots: int) -> int:
-    """Rows of one recorded instant: channels, 4 powers, pair contacts with ``wear``."""
-    return n_channels(n_planets) + Energy.size() + (2 * n_planets * slots * PairContact.size() if wear else 0)
+    """Rows of one recorded instant (``layouts.record_layout``): channels, 4 powers, pair
+    contacts with ``wear``."""
+    return record_layout(n_planets, slots, wear).size
 
 
 def channel_names(n_planets: int) -> list[str]:
-    N = range(n_planets)
-    return ([f"force_sp_{n}_N" for n in N] + [f"force_rp_{n}_N" for n in N]
-            + [f"dte_sp_{n}_m" for n in N] + [f"dte_rp_{n}_m" for n in N]
-            + ["sun_velocity_x_m_per_s", "sun_velocity_y_m_per_s", "gear_ratio"]
-            + [f"load_sharing_dynamic_{n}" for n in N] + [f"load_sharing_static_{n}" for n in N])
+    """The recorded channels in row order (``layouts.Channels.names``)."""
+    return channel_layout(n_planets).names()
 
 
 # structure of the mesh rows over (central member x, y, u, planet x, y, u): the sliding rows
@@ -75,8 +76,8 @@ def integrator(real_name: str = "f64"):
         idx = (rho - x0) * inv_dx
         i0 = ti.min(int(idx), n - 2)  # rho >= x0: truncation is the floor
         f = ti.min(idx - i0, 1.0)
-        k = (1.0 - f) * tab[b, mt, i0, 0] + f * tab[b, mt, i0 + 1, 0]
-        e = (1.0 - f) * tab[b, mt, i0, 1] + f * tab[b, mt, i0 + 1, 1]
+        k = (1.0 - f) * tab[b, mt, i0, PairTable.STIFFNESS] + f * tab[b, mt, i0 + 1, PairTable.STIFFNESS]
+        e = (1.0 - f) * tab[b, mt, i0, PairTable.ERROR] + f * tab[b, mt, i0 + 1, PairTable.ERROR]
         return k, e
 
     @ti.func
@@ -125,13 +126,15 @@ def integrator(real_name: str = "f64"):
         return rho, kk, ee
 
     @ti.func
-    def rhs(N: ti.template(), S: ti.template(), wear: ti.template(), q, v, rho, kk, ee, pl, mcs, rg, minv,
+    def rhs(N: ti.template(), S: ti.template(), wear: ti.template(), q, v, rho, kk, ee, pl, mcs, pcs, rg, minv,
             kb, cb, geo, vnom):
-        """Accelerations and diagnostics at the contacts (rho, kk, ee) of ``contacts``;
-        every argument is a local copy."""
+        """Accelerations and diagnostics (``layouts.diag_layout``) at the contacts (rho, kk, ee)
+        of ``contacts``; every argument is a local copy (``mcs`` [2N, CosSin] of the mesh
+        angles, ``pcs`` [N, CosSin] of the planet angles psi_n)."""
+        D = ti.static(diag_layout(N, S, wear))
         ndof = ti.static(3 * (N + 3))
         Q = ti.Vector.zero(real, ndof)
-        diag = ti.Vector.zero(real, ti.static(n_diag(N, wear, S)))
+        diag = ti.Vector.zero(real, D.size)
         # input torque on the sun (u = r_bs theta)
         Q[2] += pl[P.TORQUE] / geo[G.R_SUN]
         # bearings of sun, ring, carrier to ground
@@ -142,8 +145,8 @@ def integrator(real_name: str = "f64"):
         cp = geo[G.C_PLANET]
         for n in ti.static(range(N)):
             p = ti.static(9 + 3 * n)
-            c = mcs[2 * N + n, 0]
-            s = mcs[2 * N + n, 1]
+            c = pcs[n, CosSin.COS]
+            s = pcs[n, CosSin.SIN]
             dz, de = planet_bearing_deflection(q, p, c, s)
             vz, ve = planet_bearing_deflection(v, p, c, s)
             fz = kp * dz + cp * vz
@@ -163,7 +166,7 @@ def integrator(real_name: str = "f64"):
             # DOF of the central member (sun 0..2 or ring 3..5) and of the planet
             dofs = ti.static([(0 if m < N else 3) + j for j in range(3)]
                              + [9 + 3 * (m % N) + j for j in range(3)])
-            J, G0, G1 = mesh_rows(ti.static(m >= N), mcs[m, 0], mcs[m, 1], rg)
+            J, G0, G1 = mesh_rows(ti.static(m >= N), mcs[m, CosSin.COS], mcs[m, CosSin.SIN], rg)
             delta = 0.0
             ddelta = 0.0
             g0v = 0.0
@@ -201,11 +204,10 @@ def integrator(real_name: str = "f64"):
                 p_fric -= fr * vs
                 fr_sum += fr
                 fr_rho += fr * rho[m, i]
-                if ti.static(wear):
-                    at = ti.static(6 * N + 2 + PairContact.size() * (S * m + i))
-                    diag[at + PairContact.ROLL] = rho[m, i]
-                    diag[at + PairContact.FORCE] = fi
-                    diag[at + PairContact.SLIDE] = vs
+                if ti.static(wear):  # pair slot S m + i
+                    diag[D.contacts[S * m + i, PairContact.ROLL]] = rho[m, i]
+                    diag[D.contacts[S * m + i, PairContact.FORCE]] = fi
+                    diag[D.contacts[S * m + i, PairContact.SLIDE]] = vs
             for j in ti.static(range(6)):
                 if ti.static(j in G1_NZ):
                     Q[dofs[j]] += fr_sum * G0[j] + fr_rho * G1[j] - F * J[j]
@@ -213,11 +215,11 @@ def integrator(real_name: str = "f64"):
                     Q[dofs[j]] += fr_sum * G0[j] - F * J[j]
                 else:
                     Q[dofs[j]] -= F * J[j]
-            diag[m] = F
-            diag[2 * N + m] = delta
-            diag[4 * N + m] = k_geo
-        diag[6 * N] = p_fric
-        diag[6 * N + 1] = p_damp
+            diag[D.force[m]] = F
+            diag[D.deflection[m]] = delta
+            diag[D.stiffness[m]] = k_geo
+        diag[D.friction_power[0]] = p_fric
+        diag[D.damping_power[0]] = p_damp
         acc = ti.Vector.zero(real, ndof)
         for j in ti.static(range(ndof)):
             acc[j] = Q[j] * minv[j]
@@ -225,44 +227,51 @@ def integrator(real_name: str = "f64"):
 
     @ti.func
     def record_values(N: ti.template(), S: ti.template(), wear: ti.template(), q, v, diag, pl, w_s, w_c,
-                      geo, kb, cb, mcs):
-        """One recorded instant: the output channels (``channel_names``), the powers of the
-        energy balance (W) and, with ``wear``, the contact of every pair slot (roll, load,
-        sliding speed)."""
-        nch = ti.static(6 * N + 3)
-        rec = ti.Vector.zero(real, ti.static(n_record(N, wear, S)))
+                      geo, kb, cb, pcs):
+        """One recorded instant (``layouts.record_layout``): the output channels
+        (``layouts.channel_layout``), the powers of the energy balance (W) and, with ``wear``,
+        the contact of every pair slot (roll, load, sliding speed), from the diagnostics
+        ``diag`` (``layouts.diag_layout``); ``pcs`` [N, CosSin] of the planet angles."""
+        C = ti.static(channel_layout(N))
+        R = ti.static(record_layout(N, S, wear))
+        D = ti.static(diag_layout(N, S, wear))
+        rec = ti.Vector.zero(real, R.size)
         fsum = 0.0
         ksum = 0.0
         for n in ti.static(range(N)):
-            fsum += diag[n]
-            ksum += diag[4 * N + n]
-        for m in ti.static(range(2 * N)):
-            rec[m] = diag[m]
-            rec[2 * N + m] = diag[2 * N + m]
-        rec[4 * N] = v[0]
-        rec[4 * N + 1] = v[1]
-        rec[4 * N + 2] = (w_s + v[2] / geo[G.R_SUN]) / (w_c + v[8] / geo[G.R_CARRIER])
+            fsum += diag[D.force[n]]
+            ksum += diag[D.stiffness[n]]
+        # channel j is row R.channels[j] of the instant (the channels lead it, so R.channels[j] = j)
         for n in ti.static(range(N)):
-            rec[4 * N + 3 + n] = diag[n] / fsum
-            rec[5 * N + 3 + n] = diag[4 * N + n] / ksum
+            rec[R.channels[C.force_sp[n]]] = diag[D.force[n]]
+            rec[R.channels[C.force_rp[n]]] = diag[D.force[N + n]]
+        for n in ti.static(range(N)):
+            rec[R.channels[C.dte_sp[n]]] = diag[D.deflection[n]]
+            rec[R.channels[C.dte_rp[n]]] = diag[D.deflection[N + n]]
+        rec[R.channels[C.sun_velocity_x[0]]] = v[0]
+        rec[R.channels[C.sun_velocity_y[0]]] = v[1]
+        rec[R.channels[C.gear_ratio[0]]] = (w_s + v[2] / geo[G.R_SUN]) / (w_c + v[8] / geo[G.R_CARRIER])
+        for n in ti.static(range(N)):
+            rec[R.channels[C.load_sharing_dynamic[n]]] = diag[D.force[n]] / fsum
+            rec[R.channels[C.load_sharing_static[n]]] = diag[D.stiffness[n]] / ksum
         # power balance (fixed frame): in, out (carrier load), losses
         t_load = -geo[G.R_CARRIER] * (kb[8] * q[8] + cb[8] * v[8])
-        rec[nch + Energy.INPUT] = pl[P.TORQUE] * (w_s + v[2] / geo[G.R_SUN])
-        rec[nch + Energy.OUTPUT] = -t_load * (w_c + v[8] / geo[G.R_CARRIER])
-        rec[nch + Energy.FRICTION] = diag[6 * N]
+        rec[R.power[Energy.INPUT]] = pl[P.TORQUE] * (w_s + v[2] / geo[G.R_SUN])
+        rec[R.power[Energy.OUTPUT]] = -t_load * (w_c + v[8] / geo[G.R_CARRIER])
+        rec[R.power[Energy.FRICTION]] = diag[D.friction_power[0]]
         p_bear = 0.0
         for j in ti.static(range(9)):
             p_bear += cb[j] * v[j] * v[j]
         for n in ti.static(range(N)):
             p = ti.static(9 + 3 * n)
-            vz, ve = planet_bearing_deflection(v, p, mcs[2 * N + n, 0], mcs[2 * N + n, 1])
+            vz, ve = planet_bearing_deflection(v, p, pcs[n, CosSin.COS], pcs[n, CosSin.SIN])
             p_bear += geo[G.C_PLANET] * (vz * vz + ve * ve)
-        rec[nch + Energy.DAMPING] = diag[6 * N + 1] + p_bear
+        rec[R.power[Energy.DAMPING]] = diag[D.damping_power[0]] + p_bear
         if ti.static(wear):
-            nc = ti.static(PairContact.size() * S)  # contact entries of one mesh
+            nc = ti.static(D.contacts.width * S)  # contact rows of one mesh
             for m in ti.static(range(2 * N)):  # nested: static loops of <= 32 entries compile faster
                 for k in ti.static(range(nc * m, nc * (m + 1))):
-                    rec[ti.static(nch + Energy.size() + k)] = diag[6 * N + 2 + k]
+                    rec[R.contacts.rows[k]] = diag[D.contacts.rows[k]]
         return rec
 
     @ti.func
@@ -275,9 +284,10 @@ def integrator(real_name: str = "f64"):
         integrals and, with ``wear``, on every ``wear_stride``-th step the flank wear integrals
         of the contact over the ``wear_stride`` steps around it (exact for a centre moving
         linearly: the contact-integral sampling is set apart from the RK4 step)."""
-        nch = ti.static(6 * N + 3)
-        for j in ti.static(range(nch)):
-            x = rec[j]
+        C = ti.static(channel_layout(N))
+        R = ti.static(record_layout(N, S, wear))
+        for j in ti.static(range(C.size)):  # channel j: row j of the statistics and of the series
+            x = rec[R.channels[j]]
             if r == 0:
                 stats[b, j, Stat.MIN] = x
                 stats[b, j, Stat.MAX] = x
@@ -294,20 +304,24 @@ def integrator(real_name: str = "f64"):
                 cn = cs * cs1 - sn * sn1
                 sn = sn * cs1 + cs * sn1
                 cs = cn
-            harm[b, 0, h, 0] = harm[b, 0, h, 0] + rec[2 * N] * cs
-            harm[b, 0, h, 1] = harm[b, 0, h, 1] + rec[2 * N] * sn
-            harm[b, 1, h, 0] = harm[b, 1, h, 0] + rec[3 * N] * cs
-            harm[b, 1, h, 1] = harm[b, 1, h, 1] + rec[3 * N] * sn
+            # DTE of planet 0 on its sun-planet (0) and ring-planet (1) mesh
+            dte_sp = rec[R.channels[C.dte_sp[0]]]
+            dte_rp = rec[R.channels[C.dte_rp[0]]]
+            harm[b, 0, h, CosSin.COS] = harm[b, 0, h, CosSin.COS] + dte_sp * cs
+            harm[b, 0, h, CosSin.SIN] = harm[b, 0, h, CosSin.SIN] + dte_sp * sn
+            harm[b, 1, h, CosSin.COS] = harm[b, 1, h, CosSin.COS] + dte_rp * cs
+            harm[b, 1, h, CosSin.SIN] = harm[b, 1, h, CosSin.SIN] + dte_rp * sn
         for e in ti.static(range(Energy.size())):
-            energy[b, e] = energy[b, e] + rec[nch + e] * dt
+            energy[b, e] = energy[b, e] + rec[R.power[e]] * dt
         if ti.static(wear):
             if r % wear_stride == 0:
                 # through a per-sample row of global memory, so that one copy of the wear code
                 # serves every pair slot (a loop over a local vector would be unrolled 2 N S times)
-                nc = ti.static(PairContact.size() * S)
+                # (row k of ``scratch`` is row k of the contacts block, R.contacts.rows[k])
+                nc = ti.static(R.contacts.width * S)
                 for m in ti.static(range(2 * N)):
                     for k in ti.static(range(nc * m, nc * (m + 1))):
-                        scratch[b, k] = rec[ti.static(nch + Energy.size() + k)]
+                        scratch[b, k] = rec[R.contacts.rows[k]]
                 half_step = 0.5 * roll_speed * dt * wear_stride
                 inv_v = 1.0 / roll_speed
                 for k in range(2 * N * S):  # pair slot k = S m + i of mesh m
@@ -325,22 +339,22 @@ def integrator(real_name: str = "f64"):
         wear: ti.template(),
         q_io: arr(2), v_io: arr(2),            # [B, ndof] state, updated in place
         par: arr(2),                           # [B, SampleParam]
-        tab: arr(4),                           # [B, 2, n_tab, 2] pair stiffness (N/m), profile error (m)
-        mcs: arr(2), rg: arr(1),               # [2N, 2] cos, sin of psi -/+ alpha; row scalars
+        tab: arr(4),                           # [B, 2, n_tab, PairTable] pair stiffness (N/m), profile error (m)
+        mcs: arr(2), rg: arr(1),               # [2N, CosSin] of psi -/+ alpha; [RowScalar]
         minv: arr(1), kb: arr(1), cb: arr(1), geo: arr(1),
         minfo: arr(2), xi0: arr(1), cpsi: arr(1), spsi: arr(1),
         t0: real, dt: real, n_steps: ti.i32, record_from: ti.i32, w_mesh: real,
         n_workers: ti.i32,                     # parallel iterations (see DynamicsProblem.run)
         wear_stride: ti.i32,                   # contact integrals on every wear_stride-th recorded step
-        stats: arr(3),                         # [B, n_ch, 4]
-        harm: arr(4),                          # [B, 2, N_HARM, 2] DTE of planet 0 (sp, rp)
-        energy: arr(2),                        # [B, 4] work integrals (J)
+        stats: arr(3),                         # [B, n_ch, Stat] (n_ch rows: layouts.channel_layout)
+        harm: arr(4),                          # [B, 2, N_HARM, CosSin] DTE of planet 0 (sp, rp)
+        energy: arr(2),                        # [B, Energy] work integrals (J)
         series: arr(3),                        # [B, n_series, n_ch]; n_series 0 or >= recorded steps
         wprof: arr(3),                         # [B, 4, n_prof] flank wear (m), for worn radii
         wgrid: arr(2),                         # [4, FlankGrid] wear grid of each flank
         wpar: arr(1),                          # [HertzConst] (wear.kernels.hertz_constants)
         wacc: arr(4),                          # [B, 4, n_prof, WearIntegral] wear integrals
-        scratch: arr(2),                       # [B, 6 N S] pair contacts of one instant (wear)
+        scratch: arr(2),                       # [B, 2N S PairContact] pair contacts of one instant (wear)
         todo: ti.types.ndarray(dtype=ti.i32, ndim=1),  # the samples to integrate (the others are left as they are)
     ):
         ndof = ti.static(3 * (N + 3))
@@ -357,8 +371,8 @@ def integrator(real_name: str = "f64"):
                 v = ti.Vector([v_io[b, j] for j in ti.static(range(ndof))], real)
                 # local copies of the constants, read once per sample instead of every stage
                 pl = ti.Vector([par[b, j] for j in ti.static(range(P.size()))], real)
-                mcs_l = ti.Matrix([[mcs[m, 0], mcs[m, 1]] for m in ti.static(range(2 * N))]
-                                  + [[cpsi[n], spsi[n]] for n in ti.static(range(N))], real)  # + planet angles
+                mcs_l = ti.Matrix([[mcs[m, CosSin.COS], mcs[m, CosSin.SIN]] for m in ti.static(range(2 * N))], real)
+                pcs_l = ti.Matrix([[cpsi[n], spsi[n]] for n in ti.static(range(N))], real)  # planet angles, [N, CosSin]
                 rg_l = ti.Vector([rg[j] for j in ti.static(range(R.size()))], real)
                 minv_l = ti.Vector([minv[j] for j in ti.static(range(ndof))], real)
                 kb_l = ti.Vector([kb[j] for j in ti.static(range(9))], real)
@@ -404,14 +418,14 @@ def integrator(real_name: str = "f64"):
                                                                xi0_l, tab)
                         qs = q + (c * dt) * kq
                         vs = v + (c * dt) * kv
-                        a, diag = rhs(N, S, wear, qs, vs, rho, kk, ee, pl, mcs_l, rg_l, minv_l, kb_l, cb_l,
-                                      geo_l, vnom)
+                        a, diag = rhs(N, S, wear, qs, vs, rho, kk, ee, pl, mcs_l, pcs_l, rg_l, minv_l, kb_l,
+                                      cb_l, geo_l, vnom)
                         kq = vs
                         kv = a
                         sq += weight * kq
                         sv += weight * kv
                         if stage == 0 and step >= record_from:
-                            rec = record_values(N, S, wear, q, v, diag, pl, w_s, w_c, geo_l, kb_l, cb_l, mcs_l)
+                            rec = record_values(N, S, wear, q, v, diag, pl, w_s, w_c, geo_l, kb_l, cb_l, pcs_l)
                             ph = w_mesh * (t - t0 - record_from * dt)
                             record(N, S, wear, b, step - record_from, rec, ti.cos(ph), ti.sin(ph), dt, stats,
                                    harm, energy, series, scratch, wprof, wgrid, wpar, wacc, geo_l, roll_speed,

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..layouts import RowScalar
+from ..layouts import CosSin, RowScalar
 
 SUN, RING, CARRIER = 0, 1, 2
 
@@ -94,13 +94,13 @@ class PlanetaryModel:
         return J, G0, G1
 
     def mesh_row_parameters(self) -> tuple[np.ndarray, np.ndarray]:
-        """What the kernel builds the rows of :meth:`mesh_rows` from: [2N, 2] cos and sin of
+        """What the kernel builds the rows of :meth:`mesh_rows` from: [2N, CosSin] of
         psi_n - alpha (sp) and psi_n + alpha (rp), and the scalars of
         :class:`~taichi_wear.layouts.RowScalar`."""
         N = self.n_planets
         a_s, a_r = self.pressure_angle_sp_rad, self.pressure_angle_rp_rad
         ang = np.r_[self.psi_rad - a_s, self.psi_rad + a_r]
-        cs = np.stack([np.cos(ang), np.sin(ang)], axis=1)
+        cs = CosSin.pack(cos=np.cos(ang), sin=np.sin(ang))
         rc, rp = self.radius_carrier_m, self.radius_planet_m
         scal = RowScalar.pack(sin_a_sp=math.sin(a_s), cos_a_sp=math.cos(a_s), sin_a_rp=math.sin(a_r),
                               cos_a_rp=math.cos(a_r), l_sp_rp=rc * math.sin(a_s) / rp,

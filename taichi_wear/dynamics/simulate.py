@@ -9,7 +9,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..geometry import N_FLANKS
-from ..layouts import Energy, GeoScalar, MeshInfo, SampleParam, Stat
+from ..layouts import CosSin, Energy, GeoScalar, MeshInfo, PairTable, SampleParam, Stat
 from .model import PlanetaryModel, build_model
 
 DEFAULT_STEPS_PER_PERIOD = 256   # dt = T_mesh / 256 ~ 8 us; convergence: tests/test_dynamics.py
@@ -322,7 +322,7 @@ class DynamicsProblem:
         wear_stride = steps_per_period // per
         B, nch, dt_ = self.batch, n_channels(N), self.dtype
         stats = np.zeros((B, nch, Stat.size()), dt_)
-        harm = np.zeros((B, 2, N_HARM, 2), dt_)
+        harm = np.zeros((B, 2, N_HARM, CosSin.size()), dt_)
         energy = np.zeros((B, Energy.size()), dt_)
         ser = np.zeros((B, n_rec if series else 0, nch), dt_)
         q = np.ascontiguousarray(self.q, dt_)
@@ -353,7 +353,7 @@ class DynamicsProblem:
         scratch = np.zeros((B, 2 * N * slots * PairContact.size() if with_wear else 1), dt_)
         integrator(self.precision)(
             N=N, S=slots, wear=with_wear, q_io=q, v_io=v, par=c(self.par),
-            tab=c(np.stack([self.tables.k_N_per_m, self.tables.e_m], axis=-1)),
+            tab=c(PairTable.pack(stiffness=self.tables.k_N_per_m, error=self.tables.e_m)),
             mcs=c(self._row_cs), rg=c(self._row_scalars), minv=c(1.0 / m.mass_kg), kb=c(m.bearing_k.ravel()),
             cb=c(m.bearing_c.ravel()), geo=c(self.geo), minfo=c(self.tables.info), xi0=c(self.xi0),
             cpsi=c(np.cos(m.psi_rad)), spsi=c(np.sin(m.psi_rad)),
@@ -379,7 +379,7 @@ class DynamicsProblem:
         return DynamicsResult(
             channels=channel_names(N), mean=mean, std=np.sqrt(var), min=s[..., Stat.MIN], max=s[..., Stat.MAX],
             rms=np.sqrt(s[..., Stat.SUM_SQ] / n_avg),
-            dte_harmonics_m=2.0 / n_avg * np.hypot(harm[..., 0], harm[..., 1]).astype(float),
+            dte_harmonics_m=2.0 / n_avg * np.hypot(harm[..., CosSin.COS], harm[..., CosSin.SIN]).astype(float),
             power_W=power, q_m=self.q, v_m_per_s=self.v, t_end_s=self.t, dt_s=dt,
             mesh_frequency_Hz=self.mesh_frequency_Hz, series=ser.astype(float) if series else None,
             extras={"wear_integrals": wacc.astype(float)} if with_wear else {})

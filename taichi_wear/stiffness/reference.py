@@ -19,13 +19,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..layouts import FlankGrid
+from ..layouts import BeamContact as BC, BeamSection as BS, Compliance, FlankGrid, ToothParam as TP
 from . import sainsot
-from .tooth import (C_COS_G, C_HC, C_SIN_G, C_TAN_G, C_XC, P_FL, P_FQ, P_HAS_FILLET, P_INTERNAL,
-                    P_RF, P_ROOT_HALF, P_ROOT_LEN, P_SF, P_X_ROOT, S_H, S_ROLL, S_WEIGHT, S_X,
-                    beam_sections)
+from .tooth import beam_sections
 
-TERMS = ("bending", "shear", "axial", "fillet")
+TERMS = tuple(term.name.lower() for term in Compliance)  # bending, shear, axial, fillet
 
 
 def flank_wear_at(profiles_m: np.ndarray, grid_row: np.ndarray, rho_m: np.ndarray) -> np.ndarray:
@@ -46,12 +44,12 @@ def tooth_compliances(par, roll_m, wear_m, flank_grid, contact_flank, back_flank
                       youngs_modulus_Pa, shear_modulus_Pa, face_width_m, nodes, weights):
     """Bending, shear, axial and fillet-foundation compliance [m/N] of one tooth.
 
-    par: tooth constants (:func:`tooth_parameters`); roll_m [n_s]: roll distance of the
-    contact on this tooth; wear_m [B, 4, n_prof]; flank_grid [4, FlankGrid];
-    back_flank = -1 for none.  Returns [B, n_s, 4].
+    par: tooth constants [ToothParam] (:func:`tooth_parameters`); roll_m [n_s]: roll distance
+    of the contact on this tooth; wear_m [B, 4, n_prof]; flank_grid [4, FlankGrid];
+    back_flank = -1 for none.  Returns [B, n_s, Compliance].
     """
     E, G, B = youngs_modulus_Pa, shear_modulus_Pa, face_width_m
-    internal = par[P_INTERNAL] > 0.5
+    internal = par[TP.INTERNAL] > 0.5
 
     def wear(flank, rho):
         if flank < 0:
@@ -59,30 +57,31 @@ def tooth_compliances(par, roll_m, wear_m, flank_grid, contact_flank, back_flank
         return flank_wear_at(wear_m[:, flank], flank_grid[flank], rho)
 
     contact, sec = beam_sections(par, roll_m, nodes, weights)  # wear-independent geometry
-    Xc, cg, sg = contact[None, :, C_XC], contact[None, :, C_COS_G], contact[None, :, C_SIN_G]
+    Xc, cg, sg = contact[None, :, BC.XC], contact[None, :, BC.COS_G], contact[None, :, BC.SIN_G]
     rc = np.asarray(roll_m, dtype=float)[None, :]  # [1, n_s]
-    lever = contact[None, :, C_HC] - wear(contact_flank, rc)  # worn half thickness at the contact [B, n_s]
-    X, rho, wq = sec[None, ..., S_X], sec[None, ..., S_ROLL], sec[None, ..., S_WEIGHT]
-    t = 2 * sec[None, ..., S_H] - wear(contact_flank, rho) - wear(back_flank, rho)  # [B, n_s, nq]
+    lever = contact[None, :, BC.HC] - wear(contact_flank, rc)  # worn half thickness at the contact [B, n_s]
+    X, rho, wq = sec[None, ..., BS.X], sec[None, ..., BS.ROLL], sec[None, ..., BS.WEIGHT]
+    t = 2 * sec[None, ..., BS.H] - wear(contact_flank, rho) - wear(back_flank, rho)  # [B, n_s, nq]
     arm = (X - Xc[..., None]) if internal else (Xc[..., None] - X)
     M = cg[..., None] * arm - sg[..., None] * lever[..., None]
     dx_t = np.sum(wq / t, axis=-1)  # int dX / t, shared by shear and axial
-    out = np.zeros(wear_m.shape[:1] + rc.shape[1:] + (4,))
-    out[..., 0] = np.sum(12 * M**2 / (E * B * t**3) * wq, axis=-1)
-    out[..., 1] = 1.2 * cg**2 / (G * B) * dx_t
-    out[..., 2] = sg**2 / (E * B) * dx_t
+    out = np.zeros(wear_m.shape[:1] + rc.shape[1:] + (Compliance.size(),))
+    out[..., Compliance.BENDING] = np.sum(12 * M**2 / (E * B * t**3) * wq, axis=-1)
+    out[..., Compliance.SHEAR] = 1.2 * cg**2 / (G * B) * dx_t
+    out[..., Compliance.AXIAL] = sg**2 / (E * B) * dx_t
 
-    if par[P_ROOT_LEN] > 0:  # straight part between root and base circle (Eqs. 11-13, 2nd integrals)
-        x = par[P_X_ROOT] + par[P_ROOT_LEN] * nodes  # [nq]
-        t0 = 2 * par[P_ROOT_HALF]
+    if par[TP.ROOT_LEN] > 0:  # straight part between root and base circle (Eqs. 11-13, 2nd integrals)
+        x = par[TP.X_ROOT] + par[TP.ROOT_LEN] * nodes  # [nq]
+        t0 = 2 * par[TP.ROOT_HALF]
         M0 = cg[..., None] * (Xc[..., None] - x) - sg[..., None] * lever[..., None]
-        w0 = par[P_ROOT_LEN] * weights
-        out[..., 0] += np.sum(12 * M0**2 / (E * B * t0**3) * w0, axis=-1)
-        out[..., 1] += 1.2 * cg**2 / (G * B * t0) * par[P_ROOT_LEN]
-        out[..., 2] += sg**2 / (E * B * t0) * par[P_ROOT_LEN]
+        w0 = par[TP.ROOT_LEN] * weights
+        out[..., Compliance.BENDING] += np.sum(12 * M0**2 / (E * B * t0**3) * w0, axis=-1)
+        out[..., Compliance.SHEAR] += 1.2 * cg**2 / (G * B * t0) * par[TP.ROOT_LEN]
+        out[..., Compliance.AXIAL] += sg**2 / (E * B * t0) * par[TP.ROOT_LEN]
 
-    if par[P_HAS_FILLET] > 0.5:
-        u_f = Xc - lever * contact[None, :, C_TAN_G] - par[P_RF]
-        out[..., 3] = sainsot.compliance_m_per_N(u_f, par[P_SF], cg, contact[None, :, C_TAN_G],
-                                                 par[P_FL:P_FQ + 1], E, B)
+    if par[TP.HAS_FILLET] > 0.5:
+        u_f = Xc - lever * contact[None, :, BC.TAN_G] - par[TP.RF]
+        lmpq = par[[TP.FL, TP.FM, TP.FP, TP.FQ]]  # Sainsot L*, M*, P*, Q*
+        out[..., Compliance.FILLET] = sainsot.compliance_m_per_N(u_f, par[TP.SF], cg, contact[None, :, BC.TAN_G],
+                                                                 lmpq, E, B)
     return out

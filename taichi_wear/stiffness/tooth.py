@@ -18,48 +18,34 @@ import math
 import numpy as np
 
 from ..geometry import Tooth
+from ..layouts import BeamContact, BeamSection, ToothParam
 from . import sainsot
-
-# Index of each constant in a tooth's parameter vector.
-(P_RB, P_A2, P_INTERNAL, P_ALPHA_ROOT, P_X_ROOT, P_ROOT_LEN, P_ROOT_HALF,
- P_FL, P_FM, P_FP, P_FQ, P_SF, P_RF, P_HAS_FILLET) = range(14)
-N_PARAMS = 14
 
 
 def tooth_parameters(tooth: Tooth) -> np.ndarray:
-    """Float64 vector of the constants above for one tooth (lengths m, angles rad)."""
-    p = np.zeros(N_PARAMS)
+    """Float64 [ToothParam] vector of the constants of one tooth (lengths m, angles rad)."""
     rb, rf, a2 = tooth.base_radius_m, tooth.root_radius_m, tooth.half_base_angle_rad
-    p[P_RB], p[P_A2], p[P_RF] = rb, a2, rf
-    if tooth.internal:
-        p[P_INTERNAL] = 1.0
+    if tooth.internal:  # involute from the root circle inwards, rigid rim (Eq. 14)
         alpha_root = math.acos(rb / rf)
-        p[P_ALPHA_ROOT] = alpha_root
         beta = float(tooth.half_angle_rad(alpha_root))
-        p[P_X_ROOT] = rb * math.cos(beta) / math.cos(alpha_root)
-        return p
+        return ToothParam.pack(rb=rb, a2=a2, internal=1.0, alpha_root=alpha_root,
+                               x_root=rb * math.cos(beta) / math.cos(alpha_root), root_len=0.0, root_half=0.0,
+                               fl=0.0, fm=0.0, fp=0.0, fq=0.0, sf=0.0, rf=rf, has_fillet=0.0)
     if rf < rb:  # root circle below the base circle: straight part, then involute from alpha=0
-        p[P_ALPHA_ROOT] = 0.0
-        p[P_ROOT_HALF] = rb * math.sin(a2)
-        p[P_ROOT_LEN] = max(rb * math.cos(a2) - rf, 0.0)
-        p[P_X_ROOT] = rf
-        theta_f = math.asin(p[P_ROOT_HALF] / rf)
+        alpha_root = 0.0
+        root_half = rb * math.sin(a2)
+        root_len = max(rb * math.cos(a2) - rf, 0.0)
+        x_root = rf
+        theta_f = math.asin(root_half / rf)
     else:  # involute reaches the root circle
         alpha_root = math.acos(rb / rf)
-        p[P_ALPHA_ROOT] = alpha_root
+        root_half = root_len = 0.0
         theta_f = float(tooth.half_angle_rad(alpha_root))
-        p[P_X_ROOT] = rf * math.cos(theta_f)
-    p[P_FL:P_FQ + 1] = sainsot.lmpq(rf / tooth.bore_radius_m, theta_f)
-    p[P_SF] = 2 * rf * theta_f  # arc length
-    p[P_HAS_FILLET] = 1.0
-    return p
-
-
-# Columns of the wear-independent beam geometry of :func:`beam_sections`
-C_XC, C_HC, C_COS_G, C_SIN_G, C_TAN_G = range(5)  # per contact
-N_CONTACT = 5
-S_X, S_H, S_ROLL, S_WEIGHT = range(4)  # per quadrature node of the involute part
-N_SECTION = 4
+        x_root = rf * math.cos(theta_f)
+    fl, fm, fp, fq = sainsot.lmpq(rf / tooth.bore_radius_m, theta_f)  # Eq. 15
+    return ToothParam.pack(rb=rb, a2=a2, internal=0.0, alpha_root=alpha_root, x_root=x_root, root_len=root_len,
+                           root_half=root_half, fl=fl, fm=fm, fp=fp, fq=fq, sf=2 * rf * theta_f,  # arc length
+                           rf=rf, has_fillet=1.0)
 
 
 def beam_sections(par: np.ndarray, roll_m, nodes: np.ndarray, weights: np.ndarray):
@@ -75,25 +61,26 @@ def beam_sections(par: np.ndarray, roll_m, nodes: np.ndarray, weights: np.ndarra
     h = r_b sin(beta)/cos(alpha), flank roll rho = r_b tan(alpha), and the weight
     span w_q dX/dalpha with dX/dalpha = r_b tan(alpha) cos(beta -/+ alpha)/cos^2(alpha).
 
-    Returns contact [n_s, N_CONTACT] (X_c m, h_c m, cos, sin, tan gamma) and sections
-    [n_s, nq, N_SECTION] (X m, h m, rho m, weight m).
+    Returns contact [n_s, BeamContact] (X_c m, h_c m, cos, sin, tan gamma) and sections
+    [n_s, nq, BeamSection] (X m, h m, rho m, weight m).
     """
-    rb, a2 = par[P_RB], par[P_A2]
-    internal = par[P_INTERNAL] > 0.5
+    rb, a2 = par[ToothParam.RB], par[ToothParam.A2]
+    internal = par[ToothParam.INTERNAL] > 0.5
     sgn = 1.0 if internal else -1.0  # beta = a2 + sgn inv(alpha)
     rc = np.atleast_1d(np.asarray(roll_m, dtype=float))
     ac = np.arctan(rc / rb)
     bc = a2 + sgn * (np.tan(ac) - ac)
     gamma = ac + sgn * bc  # external alpha_c - beta_c, internal alpha_c + beta_c
-    contact = np.stack([rb * np.cos(bc) / np.cos(ac), rb * np.sin(bc) / np.cos(ac),
-                        np.cos(gamma), np.sin(gamma), np.tan(gamma)], axis=-1)
-    lo, hi = (ac, np.full_like(ac, par[P_ALPHA_ROOT])) if internal else (np.full_like(ac, par[P_ALPHA_ROOT]), ac)
+    contact = BeamContact.pack(xc=rb * np.cos(bc) / np.cos(ac), hc=rb * np.sin(bc) / np.cos(ac),
+                               cos_g=np.cos(gamma), sin_g=np.sin(gamma), tan_g=np.tan(gamma))
+    alpha_root = np.full_like(ac, par[ToothParam.ALPHA_ROOT])
+    lo, hi = (ac, alpha_root) if internal else (alpha_root, ac)
     span = (hi - lo)[:, None]
     al = lo[:, None] + span * nodes  # [n_s, nq]
     be = a2 + sgn * (np.tan(al) - al)
     jac = rb * np.tan(al) * np.cos(be + sgn * al) / np.cos(al) ** 2
-    sections = np.stack([rb * np.cos(be) / np.cos(al), rb * np.sin(be) / np.cos(al), rb * np.tan(al),
-                         span * weights * jac], axis=-1)
+    sections = BeamSection.pack(x=rb * np.cos(be) / np.cos(al), h=rb * np.sin(be) / np.cos(al), roll=rb * np.tan(al),
+                                weight=span * weights * jac)
     return contact, sections
 
 

@@ -18,7 +18,7 @@ share them; each sample belongs to one thread, so the sums are plain loads and s
 import numpy as np
 
 from ..backend import ti
-from ..layouts import FlankGrid, HertzConst, WearIntegral
+from ..layouts import ContactSample as CS, FlankGrid, HertzConst, WearIntegral
 from ..stiffness.kernels import func_flank_wear
 from .archard import hertz_half_width_m, hertz_peak_pressure_Pa
 
@@ -118,19 +118,19 @@ def func_accumulate_pair(wprof: ti.template(), wgrid: ti.template(), wpar: ti.te
 def kernel_contact_history(hist: ti.types.ndarray(dtype=ti.f64, ndim=2), flank: ti.template(), r_b: ti.f64,
                            roll_speed: ti.f64, dt: ti.f64, wgrid: ti.types.ndarray(dtype=ti.f64, ndim=2),
                            wacc: ti.types.ndarray(dtype=ti.f64, ndim=4)):
-    """Wear integrals of one flank from a contact history [n_t, 4]: centre roll (m),
+    """Wear integrals of one flank from a contact history [n_t, ContactSample]: centre roll (m),
     half-width (m), peak pressure (Pa), |v_slide| (m/s) at steps dt apart (sample 0)."""
     for _ in range(1):
         for k in range(hist.shape[0]):
-            func_accumulate_flank(wgrid, wacc, 0, flank, hist[k, 0], r_b, hist[k, 1], hist[k, 2], hist[k, 3],
-                                  0.5 * roll_speed * dt, 1.0 / roll_speed)
+            func_accumulate_flank(wgrid, wacc, 0, flank, hist[k, CS.ROLL], r_b, hist[k, CS.HALF_WIDTH],
+                                  hist[k, CS.PEAK], hist[k, CS.SLIDE], 0.5 * roll_speed * dt, 1.0 / roll_speed)
 
 
 def integrals_from_history(history: np.ndarray, flank: int, base_radius_m: float, roll_speed_m_per_s: float,
                            dt_s: float, grid: np.ndarray, n_profile: int) -> np.ndarray:
     """Contact integrals [1, 4, n_profile, WearIntegral] of one flank from a contact history
-    [n_t, 4] (centre roll m, half-width m, peak pressure Pa, |v_slide| m/s) sampled every
-    ``dt_s``, by the same function the dynamics kernel uses; ``grid`` [4, FlankGrid]."""
+    [n_t, ContactSample] (centre roll m, half-width m, peak pressure Pa, |v_slide| m/s) sampled
+    every ``dt_s``, by the same function the dynamics kernel uses; ``grid`` [4, FlankGrid]."""
     from ..backend import ensure_init
 
     ensure_init()
