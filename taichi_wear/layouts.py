@@ -150,7 +150,8 @@ class WearIntegral(Layout):
 
 class ContactSample(Layout):
     """One time step of a contact on one flank, [n_t, size]: the contact history of
-    ``wear.kernels.integrals_from_history``."""
+    ``wear.kernels.integrals_from_history`` and the Hertz contact of a loaded pair
+    (``wear.kernels.pair_integrals``)."""
 
     ROLL = 0        # contact centre, roll distance on the flank [m]
     HALF_WIDTH = 1  # Hertz half-width a [m] (Eq. 18)

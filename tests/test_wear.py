@@ -8,12 +8,13 @@ import pytest
 
 from taichi_wear.coupled import reproduce as R
 from taichi_wear.gearset import load_gearset
-from taichi_wear.layouts import ContactSample, WearIntegral
+from taichi_wear.layouts import ContactSample, PairContact, WearIntegral
 from taichi_wear.stiffness.tvms import flank_grid
 from taichi_wear.wear import archard
 from taichi_wear.coupled.loop import WearSettings, run_coupled, stages_frame
 from taichi_wear.wear.archard import wear_per_pass
-from taichi_wear.wear.kernels import integrals_from_history
+from taichi_wear.wear.kernels import hertz_constants, integrals_from_history, pair_integrals
+from taichi_wear.wear.reference import RP_FLANKS, SP_FLANKS, pair_contact_integrals
 
 
 def test_table3_and_eq22():
@@ -87,6 +88,67 @@ def test_contact_integrals_converge_with_time_step(geo):
     fine, _ = _constant_pass(geo, steps_per_half_width=40.0)
     # exact per-step integration: independent of the step length for a steady contact
     assert np.allclose(coarse[0, 0], fine[0, 0], rtol=1e-9)
+
+
+@pytest.mark.parametrize("mesh_name", ["sp", "rp"])
+def test_worn_pair_contact_equals_numpy_oracle(geo, chen, mesh_name):
+    """func_accumulate_pair (through kernel_pair_history) against the NumPy oracle
+    wear.reference.pair_contact_integrals: worn radii of curvature, Hertz half-width and
+    peak pressure (Eq. 18) and the contact integrals on both flanks of the mesh, on deep
+    wear that changes the reduced radius by ~1e-3."""
+    n_prof = 41
+    mesh = geo.sp if mesh_name == "sp" else geo.rp
+    ring = mesh.internal
+    grid = flank_grid(geo, n_prof)
+    s = np.linspace(0.0, 1.0, n_prof)
+    depth = np.array([60e-6, 40e-6, 35e-6, 50e-6])[:, None]  # m, far beyond a wear limit: R must change
+    profiles = depth * (0.4 + (2 * s - 1) ** 2)  # [4, n_prof], worn most at root and tip
+    V, dt = 2.0, 2.5e-6  # roll speed (m/s) and step (s): 5 um per step, 20-45 steps per half-width
+    rho1 = np.arange(mesh.roll_start_m + 1e-4, mesh.roll_end_m - 1e-4, V * dt)  # strictly inside the flanks
+    x = (rho1 - rho1[0]) / (rho1[-1] - rho1[0])
+    force = 1500.0 + 800.0 * np.sin(7 * x)  # N
+    slide = 1.2 * (x - 0.45)  # m/s, through zero near the pitch point, signed
+    pairs = PairContact.pack(roll=rho1, force=force, slide=slide)
+    mat = chen.material
+    e_star = archard.effective_modulus_Pa(mat.youngs_modulus_Pa, mat.poisson_ratio)
+    hertz = hertz_constants(e_star, geo.face_width_m, geo.sp.line_of_action_m, geo.rp.line_of_action_m)
+    radii = (geo.sun.base_radius_m, geo.ring.base_radius_m, geo.planet.base_radius_m)
+    contact, wacc = pair_integrals(pairs, ring, profiles, grid, hertz, radii, V, dt)
+    r_b1 = geo.ring.base_radius_m if ring else geo.sun.base_radius_m
+
+    def oracle(prof):
+        return pair_contact_integrals(prof, grid, ring, rho1, force, np.abs(slide), mesh.line_of_action_m, r_b1,
+                                      geo.planet.base_radius_m, geo.face_width_m, e_star, V, dt)
+
+    a, p0, ref = oracle(profiles)
+    # Tolerance 1e-12 relative, point by point: float64 on both sides, the same quantities by
+    # different exact formulas (R = r1 r2 / (sgn r2 + r1) against 1/(sgn/r1 + 1/r2); a from the
+    # precomputed a^2 / (F R); the kernel's one-arcsine strip area against A(u2) - A(u1); h_j by a
+    # reciprocal), so they differ by rounding only: a handful of ulp per operation, summed over
+    # the 40-90 steps a point sees, ~1e-15 (measured 4e-15).  1e-12 leaves a margin of 250 and
+    # is still 1e9 times below the effect of the wear on R (asserted at the end).  Every point
+    # the zone touches gets O(1) strips, so none is a lone near-cancelling edge strip; a point
+    # it never touches must be exactly 0 in both (atol=0).
+    assert np.allclose(contact[:, ContactSample.HALF_WIDTH], a, rtol=1e-12, atol=0)
+    assert np.allclose(contact[:, ContactSample.PEAK], p0, rtol=1e-12, atol=0)
+    assert np.array_equal(contact[:, ContactSample.ROLL], rho1)
+    assert np.array_equal(contact[:, ContactSample.SLIDE], np.abs(slide))
+    f1, f2 = RP_FLANKS if ring else SP_FLANKS
+    for f in range(4):
+        if f not in (f1, f2):  # the other mesh's flanks are left alone
+            assert not wacc[0, f].any() and not ref[f].any()
+            continue
+        for col in WearIntegral:
+            assert ref[f, :, col].any(), (f, col.name)
+            assert np.allclose(wacc[0, f, :, col], ref[f, :, col], rtol=1e-12, atol=0), (f, col.name)
+    assert ref[f1, :, WearIntegral.PASSES].max() > 0.99  # the history passes the zone over the flank middle
+    # the worn radius matters here: on the unworn radii every step's half-width, and the
+    # pressure integral of both flanks, differ by ~1e-3, 1e9 times the tolerance
+    a0, _, ref0 = oracle(np.zeros_like(profiles))
+    assert np.abs(a / a0 - 1).min() > 5e-4
+    for f in (f1, f2):
+        p_dt, p_dt0 = ref[f, :, WearIntegral.P_DT], ref0[f, :, WearIntegral.P_DT]
+        assert np.abs(p_dt0 - p_dt).max() > 5e-4 * np.abs(p_dt).max()
 
 
 @pytest.fixture(scope="module")

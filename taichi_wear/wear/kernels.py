@@ -7,7 +7,9 @@ load, sliding speed; :class:`~taichi_wear.layouts.PairContact`) to
 :func:`func_accumulate_pair`, which takes the worn radii of curvature, the Hertz line
 contact (Eq. 18) and adds the step's exact integrals to every flank point the contact
 covers (:class:`~taichi_wear.layouts.WearIntegral` columns).  The wear depth per engagement
-follows on the host (:func:`taichi_wear.wear.archard.wear_per_pass`).
+follows on the host (:func:`taichi_wear.wear.archard.wear_per_pass`).  Two small kernels run
+the same functions on a given history for the tests: :func:`integrals_from_history` (one
+flank, given Hertz contacts) and :func:`pair_integrals` (a loaded pair on worn profiles).
 
 The functions are untyped (``ti.func``) so that the float32 and float64 dynamics kernels
 share them; each sample belongs to one thread, so the sums are plain loads and stores
@@ -18,7 +20,7 @@ share them; each sample belongs to one thread, so the sums are plain loads and s
 import numpy as np
 
 from ..backend import ti
-from ..layouts import ContactSample as CS, FlankGrid, HertzConst, WearIntegral
+from ..layouts import ContactSample as CS, FlankGrid, HertzConst, PairContact, WearIntegral
 from ..stiffness.kernels import func_flank_wear
 from .archard import hertz_half_width_m, hertz_peak_pressure_Pa
 
@@ -94,13 +96,15 @@ def func_accumulate_flank(wgrid: ti.template(), wacc: ti.template(), b, flank,
 @ti.func
 def func_accumulate_pair(wprof: ti.template(), wgrid: ti.template(), wpar: ti.template(), wacc: ti.template(),
                          b, ring_mesh, rho1, force, vs_abs, r_b_sun, r_b_ring, r_b_planet, half_step, inv_v):
-    """One recorded step of a loaded tooth pair on both of its flanks.
+    """One recorded step of a loaded tooth pair on both of its flanks; returns the Hertz
+    half-width [m] and peak pressure [Pa] (the dynamics kernel drops them, the tests read them).
 
     ``ring_mesh`` False: sun (flank 0, convex) on the planet's flank 1; True: ring (flank 3,
     concave) on the planet's flank 2.  ``rho1`` [m] is the contact roll on gear 1, the
     planet's roll follows from the line of action; base radii [m].  Radii of curvature
     of the worn profiles rho - e (the ring's concave rho + e), reduced radius
-    1/R = sgn/r1 + 1/r2 and the Hertz half-width and peak pressure (Eq. 18)."""
+    1/R = sgn/r1 + 1/r2 and the Hertz half-width and peak pressure (Eq. 18; docs/model.md
+    section 5; NumPy oracle ``wear.reference.pair_contact_integrals``)."""
     f1, f2, sgn, line, r_b1 = 0, 1, 1.0, wpar[HertzConst.LINE_SP], r_b_sun
     if ring_mesh:
         f1, f2, sgn, line, r_b1 = 3, 2, -1.0, wpar[HertzConst.LINE_RP], r_b_ring
@@ -112,6 +116,7 @@ def func_accumulate_pair(wprof: ti.template(), wgrid: ti.template(), wpar: ti.te
     p0 = wpar[HertzConst.PEAK] * force / hw
     func_accumulate_flank(wgrid, wacc, b, f1, rho1, r_b1, hw, p0, vs_abs, half_step, inv_v)
     func_accumulate_flank(wgrid, wacc, b, f2, rho2, r_b_planet, hw, p0, vs_abs, half_step, inv_v)
+    return hw, p0
 
 
 @ti.kernel
@@ -138,3 +143,48 @@ def integrals_from_history(history: np.ndarray, flank: int, base_radius_m: float
     kernel_contact_history(np.ascontiguousarray(history, dtype=np.float64), flank, base_radius_m,
                            roll_speed_m_per_s, dt_s, np.ascontiguousarray(grid, dtype=np.float64), wacc)
     return wacc
+
+
+@ti.kernel
+def kernel_pair_history(pairs: ti.types.ndarray(dtype=ti.f64, ndim=2), ring_mesh: ti.i32,
+                        wprof: ti.types.ndarray(dtype=ti.f64, ndim=3), wgrid: ti.types.ndarray(dtype=ti.f64, ndim=2),
+                        wpar: ti.types.ndarray(dtype=ti.f64, ndim=1), r_b_sun: ti.f64, r_b_ring: ti.f64,
+                        r_b_planet: ti.f64, roll_speed: ti.f64, dt: ti.f64,
+                        wacc: ti.types.ndarray(dtype=ti.f64, ndim=4), hertz: ti.types.ndarray(dtype=ti.f64, ndim=2)):
+    """A loaded pair's history [n_t, PairContact] at steps dt apart through
+    :func:`func_accumulate_pair`, as the dynamics kernel hands it each loaded pair slot
+    (sample 0): the wear integrals of both flanks into ``wacc`` and the Hertz contact of each
+    step into ``hertz`` [n_t, ContactSample] (roll on gear 1)."""
+    for _ in range(1):
+        for k in range(pairs.shape[0]):
+            rho1 = pairs[k, PairContact.ROLL]
+            force = pairs[k, PairContact.FORCE]
+            vs_abs = ti.abs(pairs[k, PairContact.SLIDE])
+            hw, p0 = func_accumulate_pair(wprof, wgrid, wpar, wacc, 0, ring_mesh != 0, rho1, force, vs_abs, r_b_sun,
+                                          r_b_ring, r_b_planet, 0.5 * roll_speed * dt, 1.0 / roll_speed)
+            hertz[k, CS.ROLL] = rho1
+            hertz[k, CS.HALF_WIDTH] = hw
+            hertz[k, CS.PEAK] = p0
+            hertz[k, CS.SLIDE] = vs_abs
+
+
+def pair_integrals(pairs: np.ndarray, ring_mesh: bool, profiles_m: np.ndarray, grid: np.ndarray, hertz: np.ndarray,
+                   base_radii_m: tuple[float, float, float], roll_speed_m_per_s: float,
+                   dt_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """Hertz contacts [n_t, ContactSample] and contact integrals [1, 4, n_prof, WearIntegral] of
+    a loaded pair's history ``pairs`` [n_t, PairContact] (roll on gear 1 m, load N, sliding
+    speed m/s) sampled every ``dt_s``, on the flank deviations ``profiles_m`` [4, n_prof] (m),
+    by the function the dynamics kernel uses (:func:`func_accumulate_pair`); ``grid``
+    [4, FlankGrid], ``hertz`` [HertzConst] (:func:`hertz_constants`), base radii (sun, ring,
+    planet) [m]."""
+    from ..backend import ensure_init
+
+    ensure_init()
+    prof = np.ascontiguousarray(np.reshape(profiles_m, (1,) + np.shape(profiles_m)[-2:]), dtype=np.float64)
+    wacc = np.zeros(prof.shape + (WearIntegral.size(),))
+    out = np.zeros((len(pairs), CS.size()))
+    r_sun, r_ring, r_planet = base_radii_m
+    kernel_pair_history(np.ascontiguousarray(pairs, dtype=np.float64), int(ring_mesh), prof,
+                        np.ascontiguousarray(grid, dtype=np.float64), np.ascontiguousarray(hertz, dtype=np.float64),
+                        r_sun, r_ring, r_planet, roll_speed_m_per_s, dt_s, wacc, out)
+    return out, wacc
