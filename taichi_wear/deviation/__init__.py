@@ -40,13 +40,13 @@ def deviation_at(profiles_m: np.ndarray, grid_row: np.ndarray, rho_m: np.ndarray
     return np.where(valid, val, 0.0)
 
 
-def _ellipse_area(u):
+def ellipse_area(u):
     """A(u) = int_0^u sqrt(1 - x^2) dx = (u sqrt(1 - u^2) + asin u) / 2, u in [-1, 1]."""
     u = np.clip(u, -1.0, 1.0)
     return 0.5 * (u * np.sqrt(1.0 - u * u) + np.arcsin(u))
 
 
-def _ellipse_moment(u):
+def ellipse_moment(u):
     """M(u) = int_0^u x sqrt(1 - x^2) dx + 1/3 = -(1 - u^2)^(3/2) / 3 (up to a constant)."""
     u = np.clip(u, -1.0, 1.0)
     return -((1.0 - u * u) ** 1.5) / 3.0
@@ -63,7 +63,7 @@ def contact_averaged_deviation_m(profile_m, grid_row, rho_m, half_width_roll_m):
 
     The profile is linear between grid points, so the average is integrated exactly, segment
     by segment: with u = (x - rho) / h and e = alpha + beta u on a segment,
-    int sqrt(1 - u^2) e du = alpha [A] + beta [M] (``_ellipse_area``, ``_ellipse_moment``).
+    int sqrt(1 - u^2) e du = alpha [A] + beta [M] (``ellipse_area``, ``ellipse_moment``).
     ``half_width_roll_m`` is the half-width in roll on this flank, a r_b / rho
     (ds = rho / r_b drho); the part of the zone beyond the active flank is left out and the
     weight renormalised (the tip edge truncates the contact).
@@ -89,8 +89,8 @@ def contact_averaged_deviation_m(profile_m, grid_row, rho_m, half_width_roll_m):
         # e on the segment as alpha + beta u: e = ea + (eb - ea) (x - xa) / dx, x = rho + h u
         beta = (eb - ea) * h / dx
         alpha = ea + (eb - ea) * (rho - xa) / dx
-        area = np.where(ok, _ellipse_area(ub) - _ellipse_area(ua), 0.0)
-        moment = np.where(ok, _ellipse_moment(ub) - _ellipse_moment(ua), 0.0)
+        area = np.where(ok, ellipse_area(ub) - ellipse_area(ua), 0.0)
+        moment = np.where(ok, ellipse_moment(ub) - ellipse_moment(ua), 0.0)
         num += alpha * area + beta * moment
         den += area
     point = deviation_at(profile_m, grid_row, rho)

@@ -15,6 +15,7 @@ import numpy as np
 
 from ..deviation import deviation_at, flank_grid
 from ..geometry import N_FLANKS, Mesh, PlanetaryGeometry
+from ..layouts import Compliance, ToothFlanks
 from . import load_sharing
 from .tooth import beam_sections, gauss_legendre, hertz_stiffness_N_per_m, tooth_parameters
 
@@ -56,12 +57,12 @@ def _compliances(geo, material, mesh: Mesh, rolls, deviation_m, n_quadrature, or
     kernel; ``oracle``: a per-tooth function with the signature of
     ``stiffness.reference.tooth_compliances`` instead (the tests hold the kernel to it)."""
     par = np.stack([tooth_parameters(mesh.tooth1), tooth_parameters(mesh.tooth2)])
-    flanks = np.array([[mesh.flank1, -1], [mesh.flank2, mesh.back2]], dtype=np.int32)
+    flanks = ToothFlanks.pack(np.int32, contact=[mesh.flank1, mesh.flank2], back=[-1, mesh.back2])
     grid = flank_grid(geo, deviation_m.shape[2])
     nodes, weights = gauss_legendre(n_quadrature)
     E, G, B = material.youngs_modulus_Pa, material.shear_modulus_Pa, geo.face_width_m
     if oracle is not None:
-        return np.stack([oracle(par[k], rolls[:, k], deviation_m, grid, flanks[k, 0], flanks[k, 1],
+        return np.stack([oracle(par[k], rolls[:, k], deviation_m, grid, flanks[k, ToothFlanks.CONTACT], flanks[k, ToothFlanks.BACK],
                                 E, G, B, nodes, weights) for k in range(2)], axis=2)
     from ..backend import ensure_init
     from .kernels import kernel_tooth_compliances
@@ -70,7 +71,7 @@ def _compliances(geo, material, mesh: Mesh, rolls, deviation_m, n_quadrature, or
     beams = [beam_sections(par[k], rolls[:, k], nodes, weights) for k in range(2)]
     contact = np.ascontiguousarray(np.stack([c for c, _ in beams], axis=1))  # [n_s, 2, N_CONTACT]
     section = np.ascontiguousarray(np.stack([s for _, s in beams], axis=1))  # [n_s, 2, nq, N_SECTION]
-    out = np.zeros((deviation_m.shape[0], rolls.shape[0], 2, 4))
+    out = np.zeros((deviation_m.shape[0], rolls.shape[0], 2, Compliance.size()))
     kernel_tooth_compliances(par, contact, section, np.ascontiguousarray(rolls), flanks, deviation_m, grid,
                              nodes, weights, E, G, B, out)
     return out
@@ -101,7 +102,7 @@ def mesh_stiffness(geo: PlanetaryGeometry, material, mesh_name: str, deviation_m
            + deviation_at(deviation_m[:, mesh.flank2], grid[mesh.flank2], rolls[None, :, 1]))
     return MeshStiffness(
         mesh=mesh, xi_m=xi, roll1_m=roll1, in_contact=in_contact,
-        compliance_m_per_N=out.reshape(shape + (2, 4)),
+        compliance_m_per_N=out.reshape(shape + (2, Compliance.size())),
         hertz_N_per_m=hertz_stiffness_N_per_m(material.youngs_modulus_Pa, material.poisson_ratio,
                                               geo.face_width_m),
         profile_error_m=err.reshape(shape),
