@@ -88,6 +88,8 @@ MESH_FREQUENCY_HZ = Range(0.0, 1e6, "a mesh frequency above 1 MHz is a unit slip
 CYCLE_LIMIT = Range(1.0, 1e12, "sun revolutions; 1e12 is ~1e7 hours at 1500 rpm, over a thousand years")
 WEAR_LIMIT_M = Range(0.0, 1e-3, "a wear depth of 1 mm destroys any tooth this model describes (limits are ~1-100 um)",
                      low_open=True)
+K_FREE_HORIZON_M2_PER_N = Range(0.0, 1e-2, "k x cycles at end of life: 1e-20 m^2/N x 1e12 cycles .. 1e-10 m^2/N x 1e8 cycles; "
+                                 "a gear set lives ~1e-10", low_open=True)
 DTE_STD_GROWTH = Range(1.0, 1e3, "a factor on the unworn s-p DTE std", low_open=True)
 
 # --- resolution of the coupled loop ----------------------------------------------------------

@@ -69,7 +69,37 @@ def _settings(spec: CampaignSpec):
         first_settle_periods=sim.first_settle_periods, settle_periods=sim.settle_periods,
         record_periods=sim.record_periods, steps_per_period=sim.steps_per_period,
         wear_samples_per_period=sim.wear_samples_per_period, stage_update=sim.stage_update,
-        milestones=tuple(m for m in spec.outputs.milestones if m < life.cycle_limit))
+        milestones=tuple(m for m in spec.outputs.milestones if m < life.cycle_limit),
+        k_free_horizon_m2_per_N=k_free_horizon(spec))
+
+
+# tail of k's distribution beyond the k-free horizon: a sample alive at Lambda_max has
+# P(k >= Lambda / L) < HORIZON_TAIL at every life L within the cycle limit (docs/model.md section 12)
+HORIZON_TAIL = 1e-6
+
+
+def k_free_horizon(spec: CampaignSpec) -> float | None:
+    """The k-free horizon Lambda_max = cycle_limit x k_hi [m^2/N x rev] up to which every sample
+    runs (docs/model.md section 12), k_hi the largest wear coefficient the spec draws: its
+    upper bound, its largest value, or the (1 - HORIZON_TAIL) quantile of an unbounded
+    distribution.  A sample still alive at Lambda_max has a k-integrated failure probability
+    below HORIZON_TAIL within the cycle limit.  None where k is not sampled, or sampled in a grid
+    with the other inputs: the run stops at the cycle limit as before.  ``[life]
+    k_free_horizon_m2_per_N`` gives it explicitly (the refinement rounds of an update do)."""
+    if spec.life.k_free_horizon_m2_per_N is not None:
+        return spec.life.k_free_horizon_m2_per_N
+    dist = spec.inputs.get("wear_coefficient_m2_per_N")
+    if dist is None or dist.distribution in ("fixed", "grid"):
+        return None
+    if dist.distribution in ("empirical", "listed"):
+        k_hi = max(dist.values)
+    elif dist.distribution in ("uniform", "truncated_normal"):
+        k_hi = dist.high
+    else:
+        from .design import frozen
+
+        k_hi = float(frozen(dist).ppf(1.0 - HORIZON_TAIL))
+    return spec.life.cycle_limit * k_hi
 
 
 def stage_of(spec: CampaignSpec):
@@ -101,6 +131,15 @@ def check_campaign(spec: CampaignSpec):
     return stage
 
 
+def _cycles_at(hist, cycles: float) -> np.ndarray:
+    """[B] the first stage start of each sample at or after ``cycles`` (the stages land on the
+    cycle limit), or its last cycle count if it never got there (diverged, out of stages)."""
+    c = np.array(hist.cycles)  # [stages, B]
+    reached = c >= cycles * (1 - 1e-12)
+    first = np.argmax(reached, axis=0)
+    return np.where(reached.any(0), c[first, np.arange(c.shape[1])], hist.end_cycles)
+
+
 def run_shard(resolved_spec: dict, shard: int, arch: str = "cpu", progress=None):
     """Run shard ``shard``: (samples, stages, profiles or None, timings) DataFrames/dict."""
     from ..coupled.loop import profiles_frame, run_coupled, stages_frame
@@ -122,12 +161,21 @@ def run_shard(resolved_spec: dict, shard: int, arch: str = "cpu", progress=None)
     stages.insert(0, "sample_id", design["sample_id"].to_numpy()[stages["sample"].to_numpy()])
     stages = stages.drop(columns="sample")
     samples = design.copy()
-    failed = ~np.isnan(hist.life_cycles)
-    samples["life_cycles"] = np.where(failed, hist.life_cycles, hist.end_cycles)
+    # a sample may run past the cycle limit to its k-free horizon; what it did within the limit is
+    # read at the stage start its stages landed on there (the end of today's run)
+    limit = spec.life.cycle_limit
+    at_limit = _cycles_at(hist, limit)
+    eol = ~np.isnan(hist.life_cycles)                   # an end of life within the k-free horizon
+    failed = eol & (hist.life_cycles <= at_limit)       # ... within the cycle limit
+    samples["life_cycles"] = np.where(failed, hist.life_cycles, np.minimum(hist.end_cycles, at_limit))
     samples["life_hours"] = samples["life_cycles"] * duty.hours_per_cycle if duty is not None else \
         samples["life_cycles"] / (inputs.input_speed_rpm * 60.0)
     samples["censored"] = ~failed
     samples["failure_mode"] = pd.array(np.where(failed, hist.failure_mode, "").astype(str), dtype="string")
+    k = inputs.wear_coefficient_m2_per_N
+    samples["k_life_m2_per_N"] = k * np.where(eol, hist.life_cycles, hist.end_cycles)  # Lambda = k x cycles
+    samples["k_life_censored"] = ~eol
+    samples["k_life_failure_mode"] = pd.array(np.where(eol, hist.failure_mode, "").astype(str), dtype="string")
     samples["status"] = pd.array(np.where(hist.diverged, "diverged", "ok"), dtype="string")
     samples["stages"] = design["sample_id"].map(stages["sample_id"].value_counts()).fillna(0).astype(np.int64)
     for m in spec.outputs.milestones:
@@ -354,7 +402,7 @@ def finish(rs: ResultSet, res: dict, spec_text: str, arch: str, shard_info: list
                 "spec_hash": spec_hash(res), "versions": versions(), "seed": res["seed"], "arch": arch,
                 "samples": res["samples"], "wall_s": wall_s, "shards": shard_info,
                 "failed": int((~samples["censored"]).sum()), "diverged": int((samples["status"] != "ok").sum()),
-                "fitted_inputs": fitted_inputs(spec)}
+                "fitted_inputs": fitted_inputs(spec), "k_free_horizon_m2_per_N": k_free_horizon(spec)}
     with atomic_path(rs.dir / "manifest.json") as tmp:
         tmp.write_text(json.dumps(manifest, indent=2))
     return manifest
@@ -401,7 +449,7 @@ class Campaign:
 
         def on_stage(i, cycles, active):
             lo, hi = bounds[i]
-            partial[i] = float(np.mean(np.where(active, cycles / limit, 1.0))) * (hi - lo)
+            partial[i] = float(np.mean(np.where(active, np.minimum(cycles / limit, 1.0), 1.0))) * (hi - lo)
             report()
 
         if executor is None:

@@ -136,6 +136,9 @@ class Life(Strict):
     wear_limit_planet_m: Optional[L.WEAR_LIMIT_M.float_type] = None
     wear_limit_ring_m: Optional[L.WEAR_LIMIT_M.float_type] = None
     dte_std_growth: Optional[L.DTE_STD_GROWTH.float_type] = None
+    # k-free horizon Lambda_max [m^2/N x rev] every sample runs to (docs/model.md section 12);
+    # None: cycle_limit x the largest wear coefficient the spec draws (campaign.run.k_free_horizon)
+    k_free_horizon_m2_per_N: Optional[L.K_FREE_HORIZON_M2_PER_N.float_type] = None
 
     @model_validator(mode="after")
     def _some_limit(self):

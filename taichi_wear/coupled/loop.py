@@ -40,7 +40,8 @@ def wear_samples(settings) -> int:
 
 
 def stage_rate(rate, prev_rate, dN, dN_prev):
-    """The mean wear rate over a stage of dN cycles [m/cycle], second order in the stage
+    """The mean wear rate over a stage of length dN (in the loop's time, k-normalised cycles;
+    the rate per unit of it), second order in the stage
     length: the rate extrapolated linearly from the last two stages (variable-step
     Adams-Bashforth 2), r_n + (r_n - r_(n-1)) dN / (2 dN_(n-1)); never negative, so wear
     never decreases.  ``prev_rate`` None (the first stage): the rate of the stage start."""
@@ -61,6 +62,9 @@ class WearSettings:
 
     wear_model: str = "improved"      # improved (paper), classic (peak pressure), integral (int k p |v| dt)
     cycle_limit: float = 8e4          # sun revolutions
+    # k-free horizon Lambda_max [m^2/N x rev] (docs/model.md section 12): a sample runs until end of
+    # life or k N = Lambda_max, past the cycle limit (which its stages then land on); None: stop at the limit
+    k_free_horizon_m2_per_N: float | None = None
     wear_limit_m: float | None = None  # stop a sample when any flank point reaches it
     # Resolution: chosen by the convergence study (`taichi-wear converge`, docs/model.md
     # section 10): within 0.1 % in life and 1 % in the final profiles of a reference with
@@ -93,6 +97,7 @@ class WearHistory:
     geometry: PlanetaryGeometry
     flank_roll_m: np.ndarray           # [4, n_prof]
     cycles: list = field(default_factory=list)     # per stage [B]
+    k_cycles: list = field(default_factory=list)   # per stage [B]: k x cycles [m^2/N x rev], the k-free time
     profiles_m: list = field(default_factory=list)  # per stage [B, 4, n_prof], at the stage start
     rows: list = field(default_factory=list)       # per stage: dict of [B] arrays ([B x n_bins] with a duty cycle)
     life_cycles: np.ndarray | None = None          # [B] cycles at the wear limit (nan: censored)
@@ -171,7 +176,7 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
     ``duty``: a :class:`taichi_wear.coupled.duty.DutyCycle` (its bins' torque and speed
     replace the inputs'): each stage runs every bin at the current profiles and advances
     wear by the cycle-weighted sum of their rates;
-    ``progress(k, cycles[B], active[B])`` is called after every wear stage k; ``timings``
+    ``progress(i, cycles[B], active[B])`` is called after every wear stage i; ``timings``
     collects wall time per part (stiffness, dynamics, wear).  A sample whose state turns
     non-finite or runs away is marked diverged and frozen; the others go on.
     """
@@ -206,18 +211,29 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
     hist = WearHistory(geometry=geo, flank_roll_m=stage.flank_roll_m(st.n_profile),
                        n_bins=n_bins, duty=duty, relief_m=relief)
     wear = np.zeros((B, N_FLANKS, st.n_profile))
+    # the loop runs in k-normalised time lam = k N [m^2/N x rev] (docs/model.md section 12): the
+    # wear rate per unit lam does not depend on k, so neither does the history in lam; k enters
+    # only where lam becomes cycles, N = lam / k, and where a cut is given in cycles
+    k = inputs.wear_coefficient_m2_per_N
+    lam = np.zeros(B)
     cycles = np.zeros(B)
     active = np.ones(B, dtype=bool)
     life = np.full(B, np.nan)
     mode = np.full(B, "", dtype=object)
     diverged = np.zeros(B, dtype=bool)
     dte0 = None
-    prev_rate, dN_prev = None, None  # the last stage's wear rate and length (stage_update = "ab2")
+    prev_rate, dL_prev = None, None  # the last stage's wear rate and length (stage_update = "ab2")
     passes = gs.n_planets * st.record_periods  # each flank point meets N planets per period
-    for k in range(st.max_stages + 1):  # wear stage k (the planetary stage is ``stage``)
+    # where each sample stops without an end of life [lam]: at the cycle limit, or with a k-free
+    # horizon Lambda_max at Lambda_max (section 12), the cycle limit then one more cut
+    end, cuts = k * st.cycle_limit, [k * ms for ms in sorted(st.milestones)]
+    if st.k_free_horizon_m2_per_N is not None:
+        end = np.maximum(end, st.k_free_horizon_m2_per_N)
+        cuts = [k * ms for ms in sorted(set(st.milestones) | {st.cycle_limit})]
+    for i_stage in range(st.max_stages + 1):  # the wear stage (the planetary stage is ``stage``)
         # only the samples whose wear changed since the last stage (all at stage 0): finished
         # samples are no longer integrated, their rows are not kept (``_own_stages``)
-        ran = np.ones(B, dtype=bool) if k == 0 else moved
+        ran = np.ones(B, dtype=bool) if i_stage == 0 else moved
         bad = np.zeros(B, dtype=bool)
         deviation = wear if relief is None else relief + wear  # the deviation contact sees: relief, then wear
         for g in groups:
@@ -236,7 +252,7 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
                                samples=None if ran_rows.all() else ran_rows, wear_samples_per_period=wear_samples(st))
             timings["stiffness_s"] += t1 - t0
             timings["dynamics_s"] += time.perf_counter() - t1
-            if k == 0:
+            if i_stage == 0:
                 g.q_ref = g.prob.static_state()  # carries the large static rotation of the load shaft
             excursion = np.abs(np.nan_to_num(g.prob.q - g.q_ref, nan=np.inf)).max(1)
             bad_rows = ran_rows & (~np.isfinite(g.prob.q).all(1) | ~np.isfinite(g.res.std).all(1)
@@ -252,9 +268,8 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
                 reset = g.rows(new_bad)
                 g.prob.q[reset] = g.prob.static_state()[reset]
                 g.prob.v[reset] = 0.0
-            k_rows = g.inputs.wear_coefficient_m2_per_N
-            r = k_rows[:, None, None] * wear_per_pass(g.res.extras["wear_integrals"], passes, st.wear_model) \
-                * g.rows(n_rate)[:, :, None]  # m per cycle at the group's operating points
+            # m per unit lam (k x this is m per cycle) at the group's operating points (Eqs. 17, 19)
+            r = wear_per_pass(g.res.extras["wear_integrals"], passes, st.wear_model) * g.rows(n_rate)[:, :, None]
             if g.weights is None:
                 rate = r
             else:  # Sec. 6 with a duty cycle: the cycle-weighted sum of the bins' rates
@@ -272,42 +287,44 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
             mode[grown] = "dte_growth"
             active &= ~grown
         hist.cycles.append(cycles.copy())
+        hist.k_cycles.append(lam.copy())
         hist.profiles_m.append(wear.copy())
         hist.rows.append(_group_rows(groups, geo, gs.n_planets, B, n_bins))
-        if not active.any() or k == st.max_stages:
+        if not active.any() or i_stage == st.max_stages:
             timings["wear_s"] += time.perf_counter() - t2
             break
         rmax = rate.reshape(B, -1).max(-1)
         with np.errstate(divide="ignore"):
-            dN = np.where(rmax > 0, st.max_increment_m / rmax, np.inf)
-        dN = np.minimum(dN, st.cycle_limit - cycles)
-        for ms in sorted(st.milestones):  # land exactly on the next milestone
-            dN = np.where(cycles < ms * (1 - 1e-12), np.minimum(dN, ms - cycles), dN)
+            dL = np.where(rmax > 0, st.max_increment_m / rmax, np.inf)  # the stage length in lam
+        dL = np.minimum(dL, end - lam)
+        for cut in cuts:  # land exactly on the next milestone (and on the cycle limit when running past it)
+            dL = np.where(lam < cut * (1 - 1e-12), np.minimum(dL, cut - lam), dL)
         ab2 = st.stage_update == "ab2" and prev_rate is not None
-        r_stage = stage_rate(rate, prev_rate, dN, dN_prev) if ab2 else rate
+        r_stage = stage_rate(rate, prev_rate, dL, dL_prev) if ab2 else rate
         for _ in range(2 if ab2 else 1):  # the stage rate depends on the stage length: one fixed-point pass
             with np.errstate(divide="ignore", invalid="ignore"):
                 to_lim = np.where(r_stage > 0, (limits[None, :, None] - wear) / r_stage, np.inf)  # [B, 4, n]
             to_flank = to_lim.min(-1)
             to_limit = to_flank.min(-1)
             if ab2:
-                r_stage = stage_rate(rate, prev_rate, np.minimum(dN, to_limit), dN_prev)
-        hit = active & (to_limit <= dN)
+                r_stage = stage_rate(rate, prev_rate, np.minimum(dL, to_limit), dL_prev)
+        hit = active & (to_limit <= dL)
         first = np.argmin(to_flank, axis=-1)
         for b in np.nonzero(hit)[0]:
             mode[b] = f"wear_{FLANK_NAMES[first[b]]}"
-        dN = np.minimum(dN, to_limit)
-        dN = np.where(active, np.maximum(dN, 0.0), 0.0)
+        dL = np.minimum(dL, to_limit)
+        dL = np.where(active, np.maximum(dL, 0.0), 0.0)
         moved = active.copy()  # these need the dynamics of their new wear state
-        prev_rate, dN_prev = rate, dN
-        wear = np.where(hit[:, None, None], np.minimum(wear + r_stage * dN[:, None, None], np.maximum(limits[None, :, None], wear)),
-                        wear + r_stage * dN[:, None, None])
-        cycles = cycles + dN
+        prev_rate, dL_prev = rate, dL
+        wear = np.where(hit[:, None, None], np.minimum(wear + r_stage * dL[:, None, None], np.maximum(limits[None, :, None], wear)),
+                        wear + r_stage * dL[:, None, None])
+        lam = lam + dL
+        cycles = lam / k
         life[hit] = cycles[hit]
-        active &= ~hit & (cycles < st.cycle_limit * (1 - 1e-12))
+        active &= ~hit & (lam < end * (1 - 1e-12))
         timings["wear_s"] += time.perf_counter() - t2
         if progress is not None:
-            progress(k, cycles, active)
+            progress(i_stage, cycles, active)
     hist.life_cycles = life
     hist.end_cycles = cycles
     hist.failure_mode = mode
@@ -338,7 +355,8 @@ def _own_stages(hist: WearHistory) -> list[np.ndarray]:
 
 
 def stages_frame(hist: WearHistory):
-    """One row per sample and stage: cycles, wear per flank, and the stage statistics."""
+    """One row per sample and stage: cycles, k-normalised cycles, wear per flank, and the stage
+    statistics."""
     import pandas as pd
 
     frames = []
@@ -349,6 +367,7 @@ def stages_frame(hist: WearHistory):
         if hist.duty is not None:
             d["duty_bin"] = np.tile(np.arange(nb), len(cyc))
         d["cycles"] = rep(cyc)
+        d["k_cycles_m2_per_N"] = rep(hist.k_cycles[s])  # k-normalised time (section 12)
         for f, name in enumerate(FLANK_NAMES):
             d[f"wear_max_{name}_m"] = rep(prof[:, f].max(-1))
             d[f"wear_mean_{name}_m"] = rep(prof[:, f].mean(-1))

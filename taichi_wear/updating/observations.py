@@ -42,7 +42,7 @@ UNITS = {
     "W": {"W": 1.0, "kW": 1e3},
     "1": {"1": 1.0, "%": 1e-2},
 }
-NOT_OBSERVABLE = {"sample_id", "sample", "stage", "duty_bin", "cycles"}
+NOT_OBSERVABLE = {"sample_id", "sample", "stage", "duty_bin", "cycles", "k_cycles_m2_per_N"}
 # largest magnitude an observed quantity may have, by its SI unit; a measurement error std
 # above it carries no information (the physical range of an observation, as limits.py is of inputs)
 MAGNITUDE = {

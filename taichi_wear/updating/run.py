@@ -16,7 +16,7 @@ import contextlib
 import hashlib
 import json
 import time
-from dataclasses import asdict
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -28,24 +28,77 @@ from ..campaign.run import ResultSet, ResultSetLock, open_campaign, start_or_res
 from ..campaign.spec import NAME_RE, CampaignSpec, parse_spec
 from ..config import to_toml
 from ..errors import SpecError
+from ..wear.archard import LINEAR_IN_K
 from .likelihood import (CONFIDENCE, ess, log_evidence, log_likelihood, normalized, predict, remaining_life,
                          summary)
 from .observations import Observations, load_observations
+from .kintegral import GRID_CELLS, K, STRATA, KGrid, expand, k_grid, marginal_likelihood, stratified_k
 from .settings import SMCSettings
 from .smc import InputSpace, refine
 
 PAYLOAD = ["life_cycles", "life_hours", "censored", "status", "failure_mode"]
+K_PAYLOAD = ["k_life_m2_per_N", "k_life_censored", "k_life_failure_mode"]  # what a k-integrated update needs beside them
+
+
+@dataclass
+class KIntegration:
+    """How an update integrates the wear coefficient out (docs/model.md section 12), or why not."""
+
+    grid: KGrid | None
+    horizon_m2_per_N: float | None
+    reason: str
+    conditional: dict = field(default_factory=dict)  # (source, sample id) -> [G] posterior of k given the sample
+
+    @property
+    def on(self) -> bool:
+        return self.grid is not None
+
+    def record(self) -> dict:
+        return {"applied": self.on, "reason": self.reason,
+                **({"grid_cells": int(len(self.grid.k)), "strata": STRATA,
+                    "k_free_horizon_m2_per_N": self.horizon_m2_per_N} if self.on else {})}
+
+
+def k_integration(spec: CampaignSpec, stages: pd.DataFrame, manifest: dict) -> KIntegration:
+    """Integrate k out where it is an exact scale of the prior's histories: k drawn from a
+    distribution of its own (not fixed, in a grid or listed), a wear law linear in k, and
+    stage rows in k-normalised cycles (a campaign of this version)."""
+    from ..campaign.run import k_free_horizon
+
+    dist = spec.inputs.get(K)
+    if dist is None or dist.distribution in ("fixed", "grid", "listed"):
+        why = "not an input" if dist is None else f"{dist.distribution}, not drawn from a distribution of its own"
+        return KIntegration(None, None, f"the wear coefficient is {why}: the campaign's samples are weighted as drawn")
+    if spec.simulation.wear_model not in LINEAR_IN_K:
+        return KIntegration(None, None, f"wear_model {spec.simulation.wear_model} is not linear in k")
+    if "k_cycles_m2_per_N" not in stages.columns:
+        return KIntegration(None, None, "the prior's stage rows carry no k-normalised cycles (an older campaign): "
+                            "run it again to integrate k")
+    horizon = manifest.get("k_free_horizon_m2_per_N") or k_free_horizon(spec)
+    return KIntegration(k_grid(dist), horizon, "the wear coefficient is an exact scale of every history: integrated "
+                        f"on {GRID_CELLS if dist.distribution != 'empirical' else len(set(dist.values))} points")
 
 
 def particles_from(samples: pd.DataFrame, stages: pd.DataFrame, obs: Observations, inputs: list[str],
-                   source: str) -> pd.DataFrame:
-    """One row per sample: its inputs, life, log-likelihood, predictions and provenance."""
-    pred = predict(stages, samples["sample_id"].to_numpy(), obs)
-    df = samples[inputs + PAYLOAD].reset_index(drop=True).copy()
-    df["log_likelihood"] = log_likelihood(pred, obs, samples["life_cycles"], samples["censored"], samples["status"])
+                   source: str, kint: KIntegration | None = None) -> pd.DataFrame:
+    """One row per sample: its inputs, life, log-likelihood, predictions and provenance.  With
+    k integrated (``kint.on``) the log-likelihood is the marginal over k's prior, the
+    predictions its posterior means, and the posterior of k given each sample is kept in
+    ``kint.conditional``."""
+    ids = samples["sample_id"].to_numpy(dtype=np.int64)
+    integrated = kint is not None and kint.on
+    df = samples[inputs + PAYLOAD + (K_PAYLOAD if integrated else [])].reset_index(drop=True).copy()
+    if integrated:
+        m = marginal_likelihood(stages, samples, obs, kint.grid)
+        df["log_likelihood"], pred = m.log_likelihood, m.predicted
+        kint.conditional.update({(source, int(i)): c for i, c in zip(ids, m.conditional)})
+    else:
+        pred = predict(stages, ids, obs)
+        df["log_likelihood"] = log_likelihood(pred, obs, samples["life_cycles"], samples["censored"],
+                                              samples["status"])
     df = pd.concat([df, pd.DataFrame(pred, columns=[f"predicted_{j}" for j in range(pred.shape[1])])], axis=1)
     df["source"] = pd.array([source] * len(df), dtype="string")
-    df["source_sample_id"] = samples["sample_id"].to_numpy(dtype=np.int64)
+    df["source_sample_id"] = ids
     return df
 
 
@@ -53,11 +106,13 @@ class Update:
     """A prepared update whose posterior result set this process holds the lock of."""
 
     def __init__(self, prior_dir: Path, spec: CampaignSpec, prior: pd.DataFrame, obs: Observations, obs_text: str,
-                 settings: SMCSettings, batch_size: int, rs: ResultSet, record: dict, hours_per_cycle: float):
+                 settings: SMCSettings, batch_size: int, rs: ResultSet, record: dict, hours_per_cycle: float,
+                 kint: KIntegration):
         self.prior_dir, self.spec, self.prior, self.obs, self.obs_text = prior_dir, spec, prior, obs, obs_text
         self.settings, self.batch_size, self.rs, self.record = settings, batch_size, rs, record
         self.hours_per_cycle = hours_per_cycle
-        self.space = InputSpace(spec)
+        self.kint = kint
+        self.space = InputSpace(spec, held=(K,) if kint.on else ())  # an integrated k is never sampled
 
     def round_spec(self, rnd: int, proposals: pd.DataFrame) -> tuple[dict, str]:
         """The campaign of one move round: the prior's spec with the proposals listed."""
@@ -71,6 +126,8 @@ class Update:
                 d["inputs"][k] = {"distribution": "listed", "values": [float(v) for v in proposals[k]]}
         d["outputs"] |= {"stages": True, "profiles": False}
         d["execution"]["batch_size"] = self.batch_size
+        if self.kint.on:  # every history to the prior's k-free horizon, whatever k it is run at
+            d["life"]["k_free_horizon_m2_per_N"] = self.kint.horizon_m2_per_N
         return d, to_toml(d)
 
     def evaluate(self, arch: str, progress=None):
@@ -87,9 +144,22 @@ class Update:
                 if not _complete(c.rs.dir, c.res):  # a round finished before a --resume is read back
                     c.execute(arch, progress=progress)
             samples, stages, _ = load_result_set(rounds / spec.name)
-            return particles_from(samples, stages, self.obs, list(self.spec.inputs), spec.name)[self.prior.columns]
+            return particles_from(samples, stages, self.obs, list(self.spec.inputs), spec.name,
+                                  self.kint)[self.prior.columns]
 
         return run
+
+    def _strata(self, particles: pd.DataFrame, weights: np.ndarray, given_k_prior: bool = False) -> pd.DataFrame:
+        """Each particle as STRATA rows of equal probability under the posterior of k given it
+        (``given_k_prior``: under k's prior), with the life Lambda / k of each
+        (:func:`taichi_wear.updating.kintegral.expand`)."""
+        grid = self.kint.grid
+        if given_k_prior:
+            cond = np.broadcast_to(grid.mass, (len(particles), len(grid.mass)))
+        else:
+            cond = np.stack([self.kint.conditional[(src, int(i))] for src, i in
+                             zip(particles["source"], particles["source_sample_id"])])
+        return expand(particles, weights, stratified_k(cond, grid), self.spec.life.cycle_limit)
 
     def execute(self, arch: str = "cpu", progress=None, report=None) -> dict:
         """Refine (running rounds, or reading those already finished), then write the
@@ -114,15 +184,23 @@ class Update:
         hpc = self.hours_per_cycle
         eq = np.full(len(self.prior), 1.0 / len(self.prior))
         alive = self.obs.alive_at_cycles
-        prior_alive = ((self.prior["life_cycles"] > alive) | self.prior["censored"]).to_numpy() & (
-            self.prior["status"] == "ok").to_numpy()
+        if self.kint.on:  # every particle stands for its posterior of k: strata of it, with their lives
+            post = self._strata(post, w)
+            prior = self._strata(self.prior, eq, given_k_prior=True)
+            moved = self.space.moved + [K]
+        else:
+            prior = self.prior.assign(weight=eq)
+            moved = self.space.moved
+        prior_alive = ((prior["life_cycles"] > alive) | prior["censored"]).to_numpy() & (prior["status"] == "ok").to_numpy()
+        prior_w = np.where(prior_alive, prior["weight"].to_numpy(), 0.0)
         result = {
-            "inputs": {k: {"prior": summary(self.prior[k], eq), "posterior": summary(post[k], w)}
-                       for k in self.space.moved},
+            "inputs": {k: {"prior": summary(prior[k], prior["weight"]), "posterior": summary(post[k], post["weight"])}
+                       for k in moved},
             "remaining_life": {
-                "prior": remaining_life(self.prior["life_cycles"], self.prior["censored"],
-                                        np.where(prior_alive, 1.0, 0.0), alive, limit, hpc, float(prior_alive.sum())),
-                "posterior": remaining_life(post["life_cycles"], post["censored"], w, alive, limit, hpc, n_eff)},
+                "prior": remaining_life(prior["life_cycles"], prior["censored"], prior_w, alive, limit, hpc,
+                                        float(prior_w.sum() * len(self.prior))),
+                "posterior": remaining_life(post["life_cycles"], post["censored"], post["weight"], alive, limit, hpc,
+                                            n_eff)},
             "effective_sample_size": n_eff,
             "prior_effective_sample_size": ess(prior_ll),
             "log_evidence": log_evidence(prior_ll),
@@ -132,7 +210,7 @@ class Update:
         manifest = {"kind": "posterior", "name": self.rs.dir.name, "status": "complete", **self.record,
                     "versions": versions(), "arch": arch, "wall_s": time.perf_counter() - t0,
                     "confidence": CONFIDENCE, "hours_per_cycle": hpc, "cycle_limit": limit,
-                    "particles": int(len(post)), "temperature": ref.temperature, "steps": ref.steps,
+                    "particles": int(len(ref.particles)), "temperature": ref.temperature, "steps": ref.steps,
                     "warnings": ref.warnings + _warnings(result, self.settings), **result}
         manifest = json_safe(manifest)
         with atomic_path(self.rs.dir / "manifest.json") as tmp:
@@ -191,7 +269,8 @@ def open_update(prior_dir, obs_path, out_root=None, name: str | None = None, set
         raise SpecError("name", name, "would overwrite the prior result set")
     inputs = list(spec.inputs)
     indep = independent_draws(samples, spec).sort_values("sample_id").reset_index(drop=True)
-    prior = particles_from(indep, stages, obs, inputs, "prior")
+    kint = k_integration(spec, stages, manifest)
+    prior = particles_from(indep, stages, obs, inputs, "prior", kint)
     if not np.isfinite(prior["log_likelihood"]).any():
         raise SpecError("observations", str(obs_path), "no sample of the campaign is consistent with them (each "
                         f"diverged or reached end of life before {obs.alive_at_cycles:g} cycles)")
@@ -201,9 +280,10 @@ def open_update(prior_dir, obs_path, out_root=None, name: str | None = None, set
     record = {"prior": {"directory": str(prior_dir), "name": manifest["name"], "spec_hash": manifest["spec_hash"],
                         "samples_used": int(len(prior))},
               "observations_given": obs_text, "observations": obs.as_records(),
-              "alive_at_cycles": obs.alive_at_cycles, "settings": asdict(settings) | {"batch_size": batch}}
+              "alive_at_cycles": obs.alive_at_cycles, "settings": asdict(settings) | {"batch_size": batch},
+              "k_integration": kint.record()}
     record["update_hash"] = hashlib.sha256(json.dumps(
         {k: v for k, v in record.items() if k != "observations_given"}, sort_keys=True).encode()).hexdigest()[:16]
     with ResultSetLock(rs, "update"):
         start_or_resume(rs, "update.json", record, "update_hash", resume, overwrite, "posterior")
-        yield Update(prior_dir, spec, prior, obs, obs_text, settings, batch, rs, record, hpc)
+        yield Update(prior_dir, spec, prior, obs, obs_text, settings, batch, rs, record, hpc, kint)

@@ -40,8 +40,8 @@ from .settings import SMCSettings
 class InputSpace:
     """The campaign inputs a posterior moves over, and their prior coordinates."""
 
-    def __init__(self, spec: CampaignSpec):
-        drawn = drawn_inputs(spec)
+    def __init__(self, spec: CampaignSpec, held=()):
+        drawn = [k for k in drawn_inputs(spec) if k not in held]  # ``held``: never moved (an integrated k)
         self.spec = spec
         self.continuous = [k for k in drawn if spec.inputs[k].distribution != "empirical"]
         self.discrete = [k for k in drawn if spec.inputs[k].distribution == "empirical"]

@@ -85,6 +85,11 @@ def engagements_per_sun_revolution(z_sun: int, z_planet: int, z_ring: int, n_pla
 
 
 
+# wear laws linear in the wear coefficient: each is k times a k-free contact integral (wear_per_pass),
+# so k is an exact scale of the coupled history (docs/model.md section 12)
+LINEAR_IN_K = WEAR_MODELS
+
+
 def wear_per_pass(integrals: np.ndarray, passes: float, model: str) -> np.ndarray:
     """Wear depth per engagement divided by k [Pa m], [B, 4, n_prof], from the contact
     integrals of the recorded periods ([..., WearIntegral], ``wear.kernels``) over
