@@ -91,6 +91,45 @@ def sobol_analysis(samples: pd.DataFrame, spec, confidence: float) -> dict:
     return out
 
 
+PRECISION_TARGETS = (0.01, 0.005)  # relative half-widths of the B10 interval the sizing is stated for
+
+
+def k_integrated(ok: pd.DataFrame, spec, res: dict) -> dict:
+    """The life distribution with the wear coefficient integrated out exactly (docs/model.md
+    section 12, :mod:`taichi_wear.campaign.kscale`): B-lives with bootstrap intervals, the
+    samples a stated B10 precision needs, and warnings where it disagrees with Kaplan-Meier;
+    or why it does not apply (then the Kaplan-Meier and parametric estimates stand alone)."""
+    from . import kscale
+
+    ok_, why = kscale.applicable(spec)
+    if ok_ and "k_life_m2_per_N" not in ok.columns:
+        ok_, why = False, "the result set has no k-free lives (an older campaign)"
+    if not ok_:
+        return {"applied": False, "reason": why}
+    kd = kscale.k_distribution(spec.inputs[kscale.K_INPUT])
+    lam = ok["k_life_m2_per_N"].to_numpy(dtype=float)
+    lives = kscale.b_lives(lam, ok["k_life_censored"].to_numpy(dtype=bool), kd, spec.life.cycle_limit,
+                           confidence=res["confidence"])
+    out = {"applied": True, **lives.as_dict(),
+           "samples_for_b10_precision": {f"{t:g}": lives.samples_for_precision(t)["B10"] for t in PRECISION_TARGETS}}
+    warnings = []
+    for name, b in lives.lives.items():
+        km = res["kaplan_meier"][name]
+        if b["estimate"] is None or km.get("censored_by_horizon") or km["estimate"] is None:
+            continue
+        lo, hi = km["ci"]
+        if not ((lo is None or lo <= b["estimate"]) and (hi is None or b["estimate"] <= hi)):
+            warnings.append(f"the k-integrated {name} {b['estimate']:.4g} lies outside the Kaplan-Meier interval "
+                            f"[{_num(lo)}, {_num(hi)}]: the two disagree beyond their sampling error")
+        if b["censoring_matters"]:
+            warnings.append(f"the k-integrated {name} depends on how the samples censored at the k-free horizon "
+                            "fail: raise [life] k_free_horizon_m2_per_N")
+    res["warnings"] = warnings + res["warnings"]
+    var_ln_lam = float(np.var(np.log(lam))) if not ok["k_life_censored"].any() else None
+    out["k_share_of_ln_life_variance"] = (kscale.exact_k_share(kd, var_ln_lam) if var_ln_lam is not None else None)
+    return out
+
+
 def analyze(directory, plots: bool = True) -> dict:
     from ..io import atomic_path, json_safe
 
@@ -108,6 +147,7 @@ def analyze(directory, plots: bool = True) -> dict:
     ok = independent_draws(ok, parsed)
     res = lifelib.life_analysis(ok["life_cycles"], ok["censored"], design=ok, inputs=inputs)
     res["samples_used"] = int(len(ok))
+    res["k_integrated"] = k_integrated(ok, parsed, res)
     hours_per_cycle = float((ok["life_hours"] / ok["life_cycles"]).iloc[0])
     res["hours_per_cycle"] = hours_per_cycle
     summary = {"name": manifest["name"], "samples": int(len(samples)), "ok": int(len(ok)),
@@ -210,6 +250,20 @@ def _markdown(s: dict) -> str:
         L.append("## Warnings\n")
         L += [f"- **{w}**" for w in r["warnings"]]
         L.append("")
+    ki = r.get("k_integrated", {})
+    if ki.get("applied"):
+        L.append(f"## Wear coefficient integrated out (exact, docs/model.md section 12)\n\n"
+                 f"{ki['n']} samples of the other inputs, each standing for its whole wear-coefficient line "
+                 f"(life = Lambda / k, k's distribution taken exactly); {c} % bootstrap intervals over the samples.\n\n"
+                 f"| B-life | sun revolutions | {c} % interval | hours |\n|---|---|---|---|")
+        for k in lifelib.B_FRACTIONS:
+            L.append(_b_row(k, ki[k], hpc, r["horizon"]))
+        sizing = ", ".join(f"+-{float(t) * 100:g} %: {n if n is not None else '-'} samples"
+                           for t, n in ki["samples_for_b10_precision"].items())
+        L.append(f"\nSamples of the other inputs for a B10 interval of half-width {sizing} (1/sqrt(n) from the "
+                 "bootstrap spread).\n")
+    elif ki:
+        L.append(f"Wear coefficient not integrated out: {ki['reason']}.\n")
     L.append(f"## Kaplan-Meier (distribution-free)\n\n| B-life | sun revolutions | {c} % interval | hours |\n|---|---|---|---|")
     for k, b in r["kaplan_meier"].items():
         L.append(_b_row(k, b, hpc, r["horizon"]))

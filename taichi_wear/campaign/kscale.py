@@ -58,6 +58,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import optimize, special
 
+from ..wear.archard import LINEAR_IN_K
 from .design import frozen
 
 K_INPUT = "wear_coefficient_m2_per_N"
@@ -66,7 +67,7 @@ K_DISTRIBUTIONS = frozenset({"fixed", "empirical", "lognormal", "normal", "trunc
 # wear models in which the depth increment is k times a k-free rate (wear.archard.wear_per_pass,
 # multiplied by the sample's k in coupled.loop); a model with a threshold or a k that depends on
 # the state (lubrication regime, temperature) does not belong here
-LINEAR_IN_K_WEAR_MODELS = frozenset({"improved", "classic", "integral"})
+LINEAR_IN_K_WEAR_MODELS = frozenset(LINEAR_IN_K)  # wear.archard: every law here is k x a k-free integral
 
 B_FRACTIONS = {"B1": 0.01, "B10": 0.10, "B50": 0.50}
 CONFIDENCE = 0.90

@@ -73,33 +73,23 @@ def _settings(spec: CampaignSpec):
         k_free_horizon_m2_per_N=k_free_horizon(spec))
 
 
-# tail of k's distribution beyond the k-free horizon: a sample alive at Lambda_max has
-# P(k >= Lambda / L) < HORIZON_TAIL at every life L within the cycle limit (docs/model.md section 12)
-HORIZON_TAIL = 1e-6
-
-
 def k_free_horizon(spec: CampaignSpec) -> float | None:
-    """The k-free horizon Lambda_max = cycle_limit x k_hi [m^2/N x rev] up to which every sample
-    runs (docs/model.md section 12), k_hi the largest wear coefficient the spec draws: its
-    upper bound, its largest value, or the (1 - HORIZON_TAIL) quantile of an unbounded
-    distribution.  A sample still alive at Lambda_max has a k-integrated failure probability
-    below HORIZON_TAIL within the cycle limit.  None where k is not sampled, or sampled in a grid
-    with the other inputs: the run stops at the cycle limit as before.  ``[life]
-    k_free_horizon_m2_per_N`` gives it explicitly (the refinement rounds of an update do)."""
+    """The k-free horizon Lambda_max [m^2/N x rev] up to which every sample runs (docs/model.md
+    section 12): ``[life] k_free_horizon_m2_per_N`` where given, else cycle_limit x the
+    largest wear coefficient the spec draws (:func:`taichi_wear.campaign.kscale.k_free_horizon`:
+    a sample still alive there adds < 1e-6 to the life distribution within the cycle limit).
+    None where k is not sampled, or sampled in a grid with the other inputs: the run stops at
+    the cycle limit as before."""
+    from . import kscale
+
     if spec.life.k_free_horizon_m2_per_N is not None:
         return spec.life.k_free_horizon_m2_per_N
-    dist = spec.inputs.get("wear_coefficient_m2_per_N")
+    dist = spec.inputs.get(kscale.K_INPUT)
     if dist is None or dist.distribution in ("fixed", "grid"):
         return None
-    if dist.distribution in ("empirical", "listed"):
-        k_hi = max(dist.values)
-    elif dist.distribution in ("uniform", "truncated_normal"):
-        k_hi = dist.high
-    else:
-        from .design import frozen
-
-        k_hi = float(frozen(dist).ppf(1.0 - HORIZON_TAIL))
-    return spec.life.cycle_limit * k_hi
+    if dist.distribution == "listed":  # a design made elsewhere: up to its largest k
+        return spec.life.cycle_limit * max(dist.values)
+    return kscale.k_free_horizon(kscale.k_distribution(dist), spec.life.cycle_limit)
 
 
 def stage_of(spec: CampaignSpec):

@@ -28,11 +28,10 @@ from ..campaign.run import ResultSet, ResultSetLock, open_campaign, start_or_res
 from ..campaign.spec import NAME_RE, CampaignSpec, parse_spec
 from ..config import to_toml
 from ..errors import SpecError
-from ..wear.archard import LINEAR_IN_K
 from .likelihood import (CONFIDENCE, ess, log_evidence, log_likelihood, normalized, predict, remaining_life,
                          summary)
 from .observations import Observations, load_observations
-from .kintegral import GRID_CELLS, K, STRATA, KGrid, expand, k_grid, marginal_likelihood, stratified_k
+from .kintegral import K, STRATA, KGrid, expand, k_grid, marginal_likelihood, stratified_k
 from .settings import SMCSettings
 from .smc import InputSpace, refine
 
@@ -60,23 +59,22 @@ class KIntegration:
 
 
 def k_integration(spec: CampaignSpec, stages: pd.DataFrame, manifest: dict) -> KIntegration:
-    """Integrate k out where it is an exact scale of the prior's histories: k drawn from a
-    distribution of its own (not fixed, in a grid or listed), a wear law linear in k, and
-    stage rows in k-normalised cycles (a campaign of this version)."""
+    """Integrate k out where it is an exact scale of the prior's histories
+    (:func:`taichi_wear.campaign.kscale.applicable`) and the prior's stage rows carry the
+    k-normalised cycles (a campaign of this version)."""
+    from ..campaign import kscale
     from ..campaign.run import k_free_horizon
 
-    dist = spec.inputs.get(K)
-    if dist is None or dist.distribution in ("fixed", "grid", "listed"):
-        why = "not an input" if dist is None else f"{dist.distribution}, not drawn from a distribution of its own"
-        return KIntegration(None, None, f"the wear coefficient is {why}: the campaign's samples are weighted as drawn")
-    if spec.simulation.wear_model not in LINEAR_IN_K:
-        return KIntegration(None, None, f"wear_model {spec.simulation.wear_model} is not linear in k")
-    if "k_cycles_m2_per_N" not in stages.columns:
-        return KIntegration(None, None, "the prior's stage rows carry no k-normalised cycles (an older campaign): "
-                            "run it again to integrate k")
-    horizon = manifest.get("k_free_horizon_m2_per_N") or k_free_horizon(spec)
-    return KIntegration(k_grid(dist), horizon, "the wear coefficient is an exact scale of every history: integrated "
-                        f"on {GRID_CELLS if dist.distribution != 'empirical' else len(set(dist.values))} points")
+    ok, why = kscale.applicable(spec)
+    if ok and spec.inputs[K].distribution == "fixed":
+        ok, why = False, "the wear coefficient is fixed: there is nothing to integrate"
+    if ok and "k_cycles_m2_per_N" not in stages.columns:
+        ok, why = False, "the prior's stage rows carry no k-normalised cycles (an older campaign): run it again"
+    if not ok:
+        return KIntegration(None, None, why + "; the campaign's samples are weighted as drawn")
+    grid = k_grid(spec.inputs[K])
+    return KIntegration(grid, manifest.get("k_free_horizon_m2_per_N") or k_free_horizon(spec),
+                        f"the wear coefficient is an exact scale of every history: integrated on {len(grid.k)} points")
 
 
 def particles_from(samples: pd.DataFrame, stages: pd.DataFrame, obs: Observations, inputs: list[str],
