@@ -17,7 +17,6 @@ from typing import List, Optional
 
 import numpy as np
 import typer
-from typer._click import exceptions as click_exceptions  # typer's own (vendored) Click
 from typer.core import TyperGroup
 
 from . import __version__
@@ -38,13 +37,13 @@ class _OneLineErrors(TyperGroup):
         try:
             rv = super().main(args=argv, prog_name=prog_name, complete_var=complete_var, standalone_mode=False,
                               **extra)
-        except click_exceptions.BadParameter as e:
+        except typer.BadParameter as e:
             hint = "/".join(e.param.opts) if e.param is not None and getattr(e.param, "opts", None) else (
                 e.param_hint or "value")
             msg = e.message if e.message else e.format_message()
             typer.echo(f"error: {hint}: {msg}", err=True)
             rv = e.exit_code
-        except click_exceptions.ClickException as e:
+        except typer.TyperException as e:  # the public base of typer's (vendored) Click errors
             typer.echo(f"error: {e.format_message()}", err=True)
             rv = e.exit_code
         except typer.Abort:
