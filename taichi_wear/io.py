@@ -49,16 +49,14 @@ def write_parquet(df, target, metadata: dict | None = None) -> None:
 
 
 def save_figures(figures: dict, directory) -> list:
-    """Save {file name: matplotlib figure} as PNGs in ``directory`` atomically, close them,
-    and return the paths."""
-    import matplotlib.pyplot as plt
-
+    """Save {file name: matplotlib Figure} as PNGs in ``directory`` atomically and return the
+    paths.  The figures are ``matplotlib.figure.Figure`` objects of their own (no pyplot, so no
+    global backend is chosen and nothing is left open to close)."""
     out = []
     for name, fig in figures.items():
         target = Path(directory) / name
         with atomic_path(target) as tmp:
             fig.savefig(tmp, format="png", dpi=110)
-        plt.close(fig)
         out.append(target)
     return out
 

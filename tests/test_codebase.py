@@ -199,3 +199,21 @@ def test_drawn_values_outside_the_range_refused():
     with pytest.raises(SpecError) as exc:
         parse_spec(data)
     assert exc.value.key == "inputs.friction_coefficient" and "drawn" in exc.value.reason
+
+
+def test_no_global_matplotlib_backend_in_the_library():
+    """Figures are matplotlib.figure.Figure objects of their own: the library never imports
+    pyplot nor switches the process-wide backend (matplotlib.use), which is the caller's."""
+    bad = []
+    for path in sorted(PKG.rglob("*.py")):
+        for node in ast.walk(ast.parse(path.read_text())):
+            names = []
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom):
+                names = [node.module or ""] + [f"{node.module}.{a.name}" for a in node.names]
+            elif isinstance(node, ast.Call) and isinstance(node.func, ast.Attribute) and node.func.attr == "use" \
+                    and isinstance(node.func.value, ast.Name) and node.func.value.id in ("matplotlib", "mpl"):
+                bad.append(f"{path.relative_to(ROOT)}:{node.lineno} calls matplotlib.use")
+            bad += [f"{path.relative_to(ROOT)}:{node.lineno} imports {n}" for n in names if n.startswith("matplotlib.pyplot")]
+    assert not bad, "\n".join(bad)

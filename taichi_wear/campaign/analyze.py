@@ -125,10 +125,7 @@ def analyze(directory, plots: bool = True) -> dict:
 
 
 def _plots(d: Path, ok, res, stages, spec) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     from ..io import save_figures
 
@@ -137,7 +134,8 @@ def _plots(d: Path, ok, res, stages, spec) -> list[Path]:
     km = lifelib.kaplan_meier(life, cens, res["confidence"])
     fits = lifelib.fit_candidates(life, cens) if res["failures"] >= 2 else []
     t_max = float(life.max())
-    fig, ax = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
+    fig = Figure(figsize=(6.4, 4.2), constrained_layout=True)
+    ax = fig.subplots()
     ax.step(np.r_[0, km.times], np.r_[1, km.reliability], where="post", color="k", label="Kaplan-Meier")
     ax.fill_between(np.r_[0, km.times], np.r_[1, km.low], np.r_[1, km.high], step="post", color="k", alpha=0.15,
                     label=f"{int(res['confidence'] * 100)} % band")
@@ -151,7 +149,8 @@ def _plots(d: Path, ok, res, stages, spec) -> list[Path]:
     ax.set(xlabel="life [sun revolutions]", ylabel="reliability", title="reliability", ylim=(-0.02, 1.02))
     ax.legend(fontsize=7)
     figs["reliability.png"] = fig
-    fig, ax = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
+    fig = Figure(figsize=(6.4, 4.2), constrained_layout=True)
+    ax = fig.subplots()
     F = 1 - km.reliability
     m = (F > 0) & (F < 1)
     ax.plot(np.log(km.times[m]), np.log(-np.log(1 - F[m])), "o", ms=2.5, color="k", label="Kaplan-Meier")
@@ -169,7 +168,8 @@ def _plots(d: Path, ok, res, stages, spec) -> list[Path]:
         limit = spec["life"]["cycle_limit"]
         grid = np.linspace(0, limit, 80)
         curves = wear_curves(stages[stages["sample_id"].isin(ok["sample_id"])], grid)
-        fig, ax = plt.subplots(figsize=(6.4, 4.2), constrained_layout=True)
+        fig = Figure(figsize=(6.4, 4.2), constrained_layout=True)
+        ax = fig.subplots()
         step = max(1, len(curves) // 400)  # at most ~400 lines drawn
         for c in curves[::step]:
             ax.plot(grid, c * 1e6, color="C0", lw=0.3, alpha=0.3)

@@ -7,13 +7,11 @@ import numpy as np
 from ..geometry import FLANK_NAMES
 
 
-def _plt():
-    import matplotlib
+def _figure(**kw):
+    """A figure of its own (object-oriented API, no pyplot): no global backend is set or needed."""
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
+    return Figure(**kw)
 
 
 def _pick_stages(cycles: np.ndarray, n: int = 5) -> list[int]:
@@ -24,8 +22,8 @@ def _pick_stages(cycles: np.ndarray, n: int = 5) -> list[int]:
 
 def plot_wear_profiles(profiles, sample: int = 0):
     """Fig. 15: wear depth along each flank (against radius) at several cycle counts."""
-    plt = _plt()
-    fig, axes = plt.subplots(2, 2, figsize=(9, 6), constrained_layout=True)
+    fig = _figure(figsize=(9, 6), constrained_layout=True)
+    axes = fig.subplots(2, 2)
     df = profiles[profiles["sample"] == sample]
     cyc = np.array(sorted(df["cycles"].unique()))
     for ax, name in zip(axes.ravel(), FLANK_NAMES):
@@ -45,8 +43,8 @@ def plot_tvms(gs, hist, sample: int = 0):
     from ..dynamics.simulate import mesh_tables
     from ..stiffness.load_sharing import solve_deflection
 
-    plt = _plt()
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.8), constrained_layout=True)
+    fig = _figure(figsize=(10, 3.8), constrained_layout=True)
+    axes = fig.subplots(1, 2)
     cyc = np.array([c[sample] for c in hist.cycles])
     torque = gs.operating.input_torque_Nm if hist.duty is None else hist.duty.torque_Nm[0]  # bin 0 with a duty cycle
     force = hist.geometry.nominal_planet_load_N(torque)
@@ -71,10 +69,10 @@ def plot_tvms(gs, hist, sample: int = 0):
 def plot_dynamics_vs_wear(stages, sample: int = 0):
     """Figs. 18-23: mesh force, DTE, sun velocity, load sharing and DTE harmonics against
     cycles."""
-    plt = _plt()
     d = stages[stages["sample"] == sample]
     N = d["cycles"]
-    fig, axes = plt.subplots(2, 3, figsize=(13, 6.5), constrained_layout=True)
+    fig = _figure(figsize=(13, 6.5), constrained_layout=True)
+    axes = fig.subplots(2, 3)
     ax = axes[0, 0]
     for m in ("sp", "rp"):
         ax.plot(N, d[f"mesh_force_{m}_N_std"], label=f"{m} std")

@@ -50,34 +50,35 @@ def series_frame(res: DynamicsResult, b: int = 0) -> pd.DataFrame:
 
 def plot_series(df: pd.DataFrame, mesh_frequency_Hz: float, n_planets: int, directory) -> list:
     """PNG plots of DTE, sun velocity, load sharing and the DTE spectrum; returns paths."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     from ..io import save_figures
 
     t_ms = (df["time_s"] - df["time_s"].iloc[0]) * 1e3
     figs = {}
-    fig, ax = plt.subplots(figsize=(7, 3.2), constrained_layout=True)
+    fig = Figure(figsize=(7, 3.2), constrained_layout=True)
+    ax = fig.subplots()
     ax.plot(t_ms, df["dte_sp_0_m"] * 1e6, label="sun-planet")
     ax.plot(t_ms, df["dte_rp_0_m"] * 1e6, label="ring-planet")
     ax.set(xlabel="time [ms]", ylabel="DTE [um]", title="dynamic transmission error, planet 0")
     ax.legend()
     figs["dte.png"] = fig
-    fig, ax = plt.subplots(figsize=(7, 3.2), constrained_layout=True)
+    fig = Figure(figsize=(7, 3.2), constrained_layout=True)
+    ax = fig.subplots()
     ax.plot(t_ms, df["sun_velocity_x_m_per_s"], label="x")
     ax.plot(t_ms, df["sun_velocity_y_m_per_s"], label="y")
     ax.set(xlabel="time [ms]", ylabel="velocity [m/s]", title="sun vibration velocity (carrier frame)")
     ax.legend()
     figs["sun_velocity.png"] = fig
-    fig, ax = plt.subplots(figsize=(7, 3.2), constrained_layout=True)
+    fig = Figure(figsize=(7, 3.2), constrained_layout=True)
+    ax = fig.subplots()
     for n in range(n_planets):
         ax.plot(t_ms, df[f"load_sharing_dynamic_{n}"], label=f"planet {n}")
     ax.set(xlabel="time [ms]", ylabel="load sharing R", title="dynamic load-sharing coefficient")
     ax.legend(fontsize=8)
     figs["load_sharing.png"] = fig
-    fig, ax = plt.subplots(figsize=(7, 3.2), constrained_layout=True)
+    fig = Figure(figsize=(7, 3.2), constrained_layout=True)
+    ax = fig.subplots()
     dt = float(df["time_s"].iloc[1] - df["time_s"].iloc[0])
     for col, label in (("dte_sp_0_m", "sun-planet"), ("dte_rp_0_m", "ring-planet")):
         x = df[col].to_numpy() - df[col].mean()

@@ -95,12 +95,10 @@ def stiffness_report(gs, n_positions: int = DEFAULT_POSITIONS, n_quadrature: int
 
 def plot_curves(curves: pd.DataFrame):
     """Figure of pair and total stiffness against mesh position, one panel per mesh."""
-    import matplotlib
+    from matplotlib.figure import Figure
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, axes = plt.subplots(1, 2, figsize=(10, 3.6), constrained_layout=True)
+    fig = Figure(figsize=(10, 3.6), constrained_layout=True)
+    axes = fig.subplots(1, 2)
     for ax, (name, df) in zip(axes, curves.groupby("mesh", sort=False)):
         x = df["position_m"] * 1e3
         for col in [c for c in df.columns if c.startswith("pair_")]:

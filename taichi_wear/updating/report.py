@@ -78,10 +78,7 @@ def analyze_posterior(directory, plots: bool = True) -> dict:
 
 
 def _plots(d: Path, post, prior, m) -> list[Path]:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    from matplotlib.figure import Figure
 
     from ..io import save_figures
 
@@ -90,7 +87,8 @@ def _plots(d: Path, post, prior, m) -> list[Path]:
     ok = (prior["status"] == "ok").to_numpy()
     figs = {}
     if inputs:
-        fig, axes = plt.subplots(1, len(inputs), figsize=(4.5 * len(inputs), 3.6), squeeze=False)
+        fig = Figure(figsize=(4.5 * len(inputs), 3.6))
+        axes = fig.subplots(1, len(inputs), squeeze=False)
         for ax, k in zip(axes[0], inputs):
             x0, x1 = prior[k].to_numpy(), post[k].to_numpy()
             lo, hi = min(x0.min(), x1.min()), max(x0.max(), x1.max())
@@ -105,7 +103,8 @@ def _plots(d: Path, post, prior, m) -> list[Path]:
         fig.tight_layout()
         figs["posterior_inputs.png"] = fig
     alive = m["alive_at_cycles"]
-    fig, (a1, a2) = plt.subplots(1, 2, figsize=(10, 3.8))
+    fig = Figure(figsize=(10, 3.8))
+    a1, a2 = fig.subplots(1, 2)
     for label, frame, weights in (("prior", prior[ok], np.ones(ok.sum())), ("posterior", post, w)):
         t, R = reliability_curve(frame["life_cycles"], frame["censored"], weights, 0.0)
         a1.step(t, R, where="post", label=label)
