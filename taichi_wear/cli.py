@@ -542,9 +542,23 @@ def converge(
     typer.echo(format_table(res))
 
 
+def _hidden(default, rng: L.Range):  # an advanced option, left out of --help
+    return typer.Option(default, callback=ranged(rng), hidden=True)
+
+
 @app.command()
 @cli_errors
-def reproduce(out: Path = typer.Option(Path("results/chen2023"), help="Directory of the report.")):
+def reproduce(
+    out: Path = typer.Option(Path("results/chen2023"), help="Directory of the report."),
+    # the resolution of the three coupled runs, for a quick check (hidden: the report is
+    # the reproduction at the defaults only, and says so otherwise)
+    n_profile: int = _hidden(_WD.n_profile, L.N_PROFILE),
+    steps: int = _hidden(_WD.steps_per_period, L.STEPS_PER_PERIOD),
+    max_increment: float = _hidden(_WD.max_increment_m, L.MAX_INCREMENT_M),
+    first_settle: int = _hidden(_WD.first_settle_periods, L.SETTLE_PERIODS),
+    settle: int = _hidden(_WD.settle_periods, L.SETTLE_PERIODS),
+    record: int = _hidden(_WD.record_periods, L.RECORD_PERIODS),
+):
     """Reproduce the paper's study and report.
 
     Writes the reproduction report README.md with its figures.
@@ -555,9 +569,16 @@ def reproduce(out: Path = typer.Option(Path("results/chen2023"), help="Directory
     Example: taichi-wear reproduce --out results/chen2023
     """
     _check_out_dir(out, True, [])
-    from .coupled.reproduce import run_study, write_report
+    from .coupled.reproduce import default_settings, run_study, write_report
+    from .dynamics.simulate import min_stable_steps
 
-    write_report(run_study(), out)
+    need = min_stable_steps(_load("chen2023", []))
+    if steps < need:
+        raise SpecError("--steps", steps, f"RK4 would be unstable: the highest natural frequency needs at least "
+                        f"{need} steps per mesh period")
+    settings = _resolution(default_settings(), n_profile, steps, max_increment, first_settle, settle, record,
+                           _WD.wear_samples_per_period, StageUpdate(_WD.stage_update))
+    write_report(run_study(settings), out)
     typer.echo(f"wrote {out / 'README.md'}")
 
 

@@ -40,8 +40,21 @@ def improved_vs_integral(gs) -> dict:
     return {"median": float(np.median(d)), "p95": float(np.percentile(d, 95))}
 
 
+def default_settings() -> WearSettings:
+    """The study's settings: the coupled loop's defaults (docs/model.md section 7) to 8e4
+    cycles, with stages landing on the milestones of Tables 4 and 5."""
+    return WearSettings(cycle_limit=8e4, milestones=MILESTONES)
+
+
 def run_study(settings: WearSettings | None = None) -> dict:
-    settings = settings or WearSettings(cycle_limit=8e4, milestones=MILESTONES)
+    """The three runs of the study and the improved-vs-integral comparison.  ``settings``
+    (default :func:`default_settings`) sets the resolution of the three coupled runs, e.g.
+    coarse for a quick check; the milestones of the tables are always added, and the cycle
+    limit must reach the last of them."""
+    settings = settings or default_settings()
+    if settings.cycle_limit < MILESTONES[-1]:
+        raise ValueError(f"cycle_limit = {settings.cycle_limit:g}: the report's tables need {MILESTONES[-1]:g} cycles")
+    settings = WearSettings(**{**settings.__dict__, "milestones": tuple(sorted(set(settings.milestones) | set(MILESTONES)))})
     gs = load_gearset("chen2023")
     runs = {
         "all flanks, friction": (gs, settings),
@@ -53,6 +66,7 @@ def run_study(settings: WearSettings | None = None) -> dict:
         h = run_coupled(g, settings=s)
         out[name] = (h, stages_frame(h))
     out["improved_vs_integral"] = improved_vs_integral(gs)
+    out["settings"] = settings
     return out
 
 
@@ -214,6 +228,12 @@ def write_report(study: dict, directory) -> None:
     L.append("Regenerate with `taichi-wear reproduce` (writes this file and its figures; about ten "
              "seconds on 2 cores once the kernels are compiled). Paper's gear set `chen2023`, improved Archard model, "
              "8e4 sun revolutions, the defaults of docs/model.md. One cycle = one sun revolution.\n")
+    s = study.get("settings")
+    if s is not None and s != default_settings():
+        L.append(f"**Not the reproduction: a quick check at a coarse resolution** ({s.n_profile} flank points, "
+                 f"{s.steps_per_period} steps per mesh period, {s.max_increment_m * 1e6:g} um stages, "
+                 f"{s.first_settle_periods} + {s.settle_periods} settle / {s.record_periods} recorded periods, to "
+                 f"{s.cycle_limit:g} cycles); the verdicts below hold for the defaults only.\n")
     L.append("## Findings (docs/model.md section 9)\n")
     L.append(f"Each verdict is computed from the criterion beside it: *{REPRODUCED}* when the direction holds and, "
              f"where the paper gives a figure, ours lies within a factor {SIZE_FACTOR:g} of it; *{DIRECTION_ONLY}* "
