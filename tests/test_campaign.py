@@ -121,15 +121,12 @@ def test_result_set_readable_everywhere(reference_run):
     assert manifest["status"] == "complete" and len(manifest["shards"]) == 3
     m = json.loads((rs / "manifest.json").read_text())
     assert m["spec_resolved"]["samples"] == 6 and "taichi" in m["versions"]
-    for mod in ("duckdb", "polars"):  # optional readers, checked where installed
-        try:
-            lib = __import__(mod)
-        except ImportError:
-            continue
-        if mod == "duckdb":
-            assert lib.sql(f"select count(*) from '{rs / 'samples.parquet'}'").fetchall()[0][0] == 6
-        else:
-            assert lib.read_parquet(rs / "samples.parquet").height == 6
+    # other readers (the test extra installs them, so a missing one fails here)
+    import duckdb
+    import polars
+
+    assert duckdb.sql(f"select count(*) from '{rs / 'samples.parquet'}'").fetchall()[0][0] == 6
+    assert polars.read_parquet(rs / "samples.parquet").height == 6
 
 
 def test_same_results_whatever_the_batch_size(tmp_path, reference_run):
@@ -151,6 +148,7 @@ def test_existing_result_set_kept_without_overwrite(tmp_path, reference_run):
     assert (rs / "samples.parquet").read_bytes() == before
 
 
+@pytest.mark.slow  # a subprocess campaign killed with -9
 def test_kill_9_then_resume_equals_uninterrupted(tmp_path, reference_run):
     rs, _ = reference_run
     spec = write_spec(tmp_path, batch=2)
@@ -326,6 +324,7 @@ def one_error_line(output: str) -> str:
     return lines[0]
 
 
+@pytest.mark.slow  # a second campaign process
 def test_second_writer_refused_and_the_result_set_intact(tmp_path, reference_run):
     """A result set has one writer at a time: a second campaign on the same directory (even
     with --overwrite) is refused with one line while the first runs, which then completes
@@ -409,6 +408,7 @@ def test_out_of_range_options_refused(tmp_path, args, flag):
     assert not (tmp_path / "o").exists()
 
 
+@pytest.mark.slow  # two fresh taichi-wear processes
 def test_version_and_quiet_taichi(tmp_path):
     from taichi_wear import __version__
 

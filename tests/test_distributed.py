@@ -15,7 +15,7 @@ from taichi_wear.campaign.distributed import dask_executor  # noqa: E402
 from taichi_wear.campaign.run import run_campaign  # noqa: E402
 from taichi_wear.campaign.spec import load_spec  # noqa: E402
 
-from .test_campaign import write_spec  # noqa: E402
+from .test_campaign import one_error_line, write_spec  # noqa: E402
 
 
 @pytest.fixture(scope="module")
@@ -26,6 +26,7 @@ def single(tmp_path_factory):
     return pd.read_parquet(d / "out" / "small" / "samples.parquet")
 
 
+@pytest.mark.slow  # a Dask cluster of worker processes
 def test_local_cluster_equals_single_process(tmp_path, single):
     spec, text = load_spec(write_spec(tmp_path, batch=2))
     m = run_campaign(spec, text, tmp_path / "out", executor=dask_executor(workers=2))
@@ -39,6 +40,7 @@ def _running_shards(dask_worker):
     return os.getpid(), [str(ts.key) for ts in dask_worker.state.executing if "taichi-wear-shard" in str(ts.key)]
 
 
+@pytest.mark.slow  # a Dask cluster of worker processes
 def test_worker_killed_mid_campaign(tmp_path, single):
     """A worker killed while it runs a shard: the shard is run again elsewhere and the
     result set equals a single-process run."""
@@ -77,6 +79,7 @@ def test_worker_killed_mid_campaign(tmp_path, single):
     pd.testing.assert_frame_equal(single, got, check_exact=True)
 
 
+@pytest.mark.slow  # a Dask cluster of worker processes
 def test_first_kernel_of_a_worker_compiles_in_its_task_thread():
     """Taichi 1.7 builds its runtime with a process's first kernel and asserts that this
     happens on the thread that called ti.init; a Dask worker runs tasks on other threads.
@@ -94,3 +97,21 @@ def test_first_kernel_of_a_worker_compiles_in_its_task_thread():
         client.register_plugin(TaichiWorkerPlugin("cpu"))
         tables = client.submit(mesh_tables, gs, retries=0, pure=False).result(timeout=300)
     assert tables.k_N_per_m.shape[0] == 1 and (tables.k_N_per_m > 0).any()
+
+
+def test_no_cluster_before_the_run_and_workers_exclude_a_scheduler(tmp_path):
+    """The quick check of this module: the executor starts nothing until a campaign runs it,
+    and the command line refuses --workers beside --scheduler before any work."""
+    import inspect
+
+    from typer.testing import CliRunner
+
+    from taichi_wear.cli import app
+
+    # a generator: the cluster starts when the campaign first asks for a shard, not here
+    assert inspect.isgeneratorfunction(dask_executor(workers=2))
+    out = tmp_path / "out"
+    r = CliRunner().invoke(app, ["campaign", str(write_spec(tmp_path)), "--out", str(out), "--workers", "2",
+                                 "--scheduler", "tcp://127.0.0.1:1"])
+    assert r.exit_code == 2 and "--workers" in one_error_line(r.output) and "--scheduler" in r.output
+    assert not out.exists()

@@ -152,6 +152,7 @@ def test_kernel_equals_numpy_reference():
     assert np.allclose(p.v, v, rtol=1e-9, atol=1e-9 * np.abs(v).max())
 
 
+@pytest.mark.slow  # a batch of 2600
 def test_sample_independent_of_batch():
     gs = load_gearset("chen2023")
     mus = np.array([0.1, 0.16, 0.2])
@@ -204,6 +205,7 @@ def test_in_phase_planets_cancel_sun_forces():
     assert v_in < 0.01 * v_seq
 
 
+@pytest.mark.study  # time-step convergence up to T/2048
 def test_paper_set_converges_in_time_step():
     gs = load_gearset("chen2023")
     out = {}
@@ -262,10 +264,12 @@ def snippet_run(threads: int, strict: str = "0") -> str:
     return _SNIPPET_RUNS[key]
 
 
+@pytest.mark.slow  # fresh processes compiling the kernels
 def test_results_independent_of_thread_count():
     assert snippet_run(1) == snippet_run(2)  # bitwise: each sample runs the same compiled code
 
 
+@pytest.mark.slow  # compiles the kernels with strict IEEE in a fresh process
 def test_strict_and_fast_math_agree():
     """TAICHI_WEAR_STRICT_FP=1 (IEEE order of operations) and the default fast_math differ
     by rounding only: measured 3e-13 on q and 6e-11 on the statistics after 4 mesh periods
@@ -305,6 +309,7 @@ def test_cli_modes_and_dynamics_json(tmp_path):
     assert r.exit_code == 2 and "--precision" in r.output
 
 
+@pytest.mark.slow  # compiles the float32 kernels
 def test_float32_option_close_to_float64():
     gs = load_gearset("chen2023")
     r64 = DynamicsProblem(gs).run(20, 10, steps_per_period=128)

@@ -41,6 +41,7 @@ def test_kaplan_meier_b_lives_and_horizon():
     assert km["B50"]["exceeds"] == pytest.approx(t.max())
 
 
+@pytest.mark.study  # 30 censored fits per family
 @pytest.mark.parametrize("family,location", [("weibull_2p", 0.0), ("weibull_3p", 1.5e4), ("lognormal", 0.0)])
 def test_fit_recovers_parameters(family, location):
     """Over 10 seeded samples (n = 600, 30 % censored) every true parameter lies inside the
@@ -65,6 +66,7 @@ def test_fit_recovers_parameters(family, location):
     assert all(h >= 7 for h in hits.values()), hits
 
 
+@pytest.mark.study  # 40 model selections
 def test_aic_picks_the_true_family():
     """Seeded study: n = 300, 30 % censored, Weibull or lognormal truth, 20 repetitions of
     each; the chosen family (``life.choose``: AIC between the families, a Weibull location
@@ -83,6 +85,7 @@ def test_aic_picks_the_true_family():
         assert right / 20 >= 0.9, (truth, right)
 
 
+@pytest.mark.study  # 100 censored fits
 def test_b10_interval_coverage():
     """Seeded study: the 90 % Wald interval of the Weibull B10 (delta method on log B10)
     covers the true B10 in 80-97 % of 100 repetitions (n = 300, 30 % censored); the

@@ -263,6 +263,7 @@ def test_update_is_batch_independent_and_deterministic(prior_run):
     pd.testing.assert_frame_equal(a, b, check_exact=True)
 
 
+@pytest.mark.slow  # an update process killed with -9
 def test_update_kill_9_then_resume_equals_uninterrupted(prior_run, tmp_path):
     root, _ = prior_run
     out = tmp_path / "post"
@@ -364,6 +365,7 @@ def test_observations_read_the_rows_of_their_duty_bin():
                                              "std": 1.0, "duty_bin": 2}]}, ["dte_sp_m_std"], 3e4, n_bins=2)
 
 
+@pytest.mark.study  # 150 SMC refinements
 def test_intervals_cover_after_tempering_and_resample_move(rng):
     """The same coverage through the refinement: a sharp observation (s = 0.05 against a
     unit prior: the prior's weights carry ~50 effective samples of 1000) forces tempering

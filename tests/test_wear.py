@@ -101,6 +101,7 @@ def paper_runs():
     }
 
 
+@pytest.mark.slow  # full-resolution paper runs
 def test_wear_never_negative_never_decreases(paper_runs):
     for h in paper_runs.values():
         prof = np.array(h.profiles_m)
@@ -109,6 +110,8 @@ def test_wear_never_negative_never_decreases(paper_runs):
         assert h.cycles[-1][0] == pytest.approx(8e4, rel=1e-12)
 
 
+@pytest.mark.slow  # full-resolution paper runs
+@pytest.mark.study  # stage-length convergence
 def test_stage_length_convergence(paper_runs):
     gs = load_gearset("chen2023")
     half = run_coupled(gs, settings=WearSettings(cycle_limit=8e4, max_increment_m=0.5e-6))
@@ -118,6 +121,7 @@ def test_stage_length_convergence(paper_runs):
     assert np.all(rel < 0.02), rel
 
 
+@pytest.mark.slow  # full-resolution paper runs
 def test_paper_trends(paper_runs, geo):
     h = paper_runs["base"]
     final = h.profiles_m[-1][0]
@@ -149,6 +153,7 @@ def test_paper_trends(paper_runs, geo):
     assert dte[1:4].min() < dte[0] < dte[-1]
 
 
+@pytest.mark.slow  # full-resolution paper runs
 def test_variants_against_paper(paper_runs):
     base, sun_only, nofric = (stages_frame(paper_runs[k]) for k in ("base", "sun_only", "no_friction"))
     # sun-only wear gives a close sun wear depth (within 10 %) but planets and ring stay new
@@ -160,6 +165,7 @@ def test_variants_against_paper(paper_runs):
     assert base["sun_velocity_x_m_per_s_max"].iloc[0] > 1.3 * nofric["sun_velocity_x_m_per_s_max"].iloc[0]
 
 
+@pytest.mark.slow  # a batch of 256 to 8e4 cycles
 def test_batch_of_256_runs_and_samples_are_independent():
     gs = load_gearset("chen2023")
     from taichi_wear.dynamics.simulate import SampleInputs
@@ -180,6 +186,7 @@ def test_batch_of_256_runs_and_samples_are_independent():
         assert np.array_equal(one.profiles_m[-1][0], h.profiles_m[-1][i])
 
 
+@pytest.mark.slow  # full-resolution paper runs
 def test_reproduction_verdicts_are_computed(paper_runs):
     """Each verdict of the reproduction report follows from its criterion: the trends the
     tests above hold are reproduced, and a regression in a number flips its verdict."""
