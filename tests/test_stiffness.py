@@ -183,6 +183,7 @@ def test_unequal_wear_lowers_loaded_stiffness_then_contact_loss(geo, chen):
     assert np.allclose(f2[0].sum(-1), force, rtol=1e-12)
 
 
+@pytest.mark.slow  # 1000 single-sample kernel calls
 def test_batch_of_1000_equals_one_by_one(geo, chen, rng):
     wear = random_wear(rng, 1000)
     batch = mesh_stiffness(geo, chen.material, "sp", wear, 16, 16).compliance_m_per_N

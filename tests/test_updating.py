@@ -253,6 +253,7 @@ def test_update_writes_a_posterior_result_set(prior_run):
     assert s["remaining_life"]["posterior"]["B50"]["estimate"] is not None
 
 
+@pytest.mark.slow  # a second update with its SMC refinement rounds
 def test_update_is_batch_independent_and_deterministic(prior_run):
     root, _ = prior_run
     a = pd.read_parquet(root / "out" / "prior.obs" / "posterior.parquet")
