@@ -100,6 +100,7 @@ def _spec(tmp_path, batch, duty=DUTY, name="duty.toml"):
     return p
 
 
+@pytest.mark.slow  # three duty-cycle campaigns
 def test_campaign_with_a_duty_table_is_batch_independent_and_resumes(tmp_path):
     out = tmp_path / "out"
     r = runner.invoke(app, ["campaign", str(_spec(tmp_path, 6)), "--out", str(out / "a")])

@@ -75,6 +75,7 @@ def _linear_lumped():
                                           "bearings.carrier_torsional_damping_ratio=0", "mesh.damping_ratio=0"])
 
 
+@pytest.mark.study  # convergence order over three time steps
 def test_rk4_fourth_order_on_linear_case():
     gs = _linear_lumped()
     errs = []
