@@ -560,15 +560,13 @@ def reproduce(
     """
     _check_out_dir(out, True, [])
     from .coupled.reproduce import default_settings, run_study, write_report
-    from .dynamics.simulate import min_stable_steps
+    from .dynamics.simulate import check_stable_steps
 
-    need = min_stable_steps(_load("chen2023", []))
-    if steps < need:
-        raise SpecError("--steps", steps, f"RK4 would be unstable: the highest natural frequency needs at least "
-                        f"{need} steps per mesh period")
+    stage = _stage("chen2023", [])
+    check_stable_steps(stage, steps, "--steps")
     settings = _resolution(default_settings(), n_profile, steps, max_increment, first_settle, settle, record,
                            _WD.wear_samples_per_period, StageUpdate(_WD.stage_update))
-    write_report(run_study(settings), out)
+    write_report(run_study(settings, stage), out)
     typer.echo(f"wrote {out / 'README.md'}")
 
 

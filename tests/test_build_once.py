@@ -34,6 +34,7 @@ def one_error_line(output: str) -> str:
 
 # --- build once --------------------------------------------------------------------------
 
+@pytest.mark.slow  # > 4 s: a whole coupled run or a subprocess
 def test_the_geometry_is_built_once_per_run(monkeypatch, tmp_path):
     """A coupled run (simulate) and a campaign shard each derive the geometry from the gear
     set once: every layer below takes the stage."""
@@ -107,6 +108,7 @@ def test_parse_spec_imports_no_taichi():
     assert r.returncode == 0, r.stderr
 
 
+@pytest.mark.slow  # > 4 s: a whole coupled run or a subprocess
 def test_analyze_passes_with_taichi_unimportable(prior_run, tmp_path):  # noqa: F811
     """analyze is statistics: it reads a result set and its spec's schema, never the engine."""
     root, _ = prior_run

@@ -192,6 +192,7 @@ def test_resume_refuses_a_different_spec(tmp_path, reference_run):
     assert r.exit_code == 2 and "differs" in r.output
 
 
+@pytest.mark.slow  # > 2 s: keeps the fast lane under 90 s
 def test_analyze(reference_run):
     rs, _ = reference_run
     r = runner.invoke(app, ["analyze", str(rs), "--json"])

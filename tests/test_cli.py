@@ -24,6 +24,7 @@ TINY = ["--n-profile", "21", "--steps", "128", "--first-settle", "4", "--settle"
 RPM = 1500.0  # chen2023's input speed
 
 
+@pytest.mark.slow  # > 4 s: a whole coupled run or a subprocess
 def test_simulate_json_and_result_files(tmp_path):
     out = tmp_path / "sim"
     r = runner.invoke(app, ["simulate", "--cycles", "2e4", "--max-increment", "2e-6", *TINY, "--out", str(out),
@@ -92,6 +93,7 @@ CONVERGE = ["--n-profile", "11", "--steps", "128", "--max-increment", "4e-6", "-
             "--record", "1"]
 
 
+@pytest.mark.slow  # > 2 s: keeps the fast lane under 90 s
 def test_converge_json_at_tiny_settings():
     from taichi_wear.coupled.convergence import format_table
 
@@ -122,6 +124,7 @@ def test_converge_json_at_tiny_settings():
     assert len(text) == 2 + len(rows) and text[2].split()[0] == "base"
 
 
+@pytest.mark.slow  # > 4 s: a whole coupled run or a subprocess
 def test_reproduce_writes_its_report_at_a_tiny_resolution(tmp_path):
     from taichi_wear.coupled.reproduce import DIRECTION_ONLY, NOT_REPRODUCED, REPRODUCED
 

@@ -101,6 +101,7 @@ def test_rk4_fourth_order_on_linear_case():
     assert np.all(order > 3.8) and np.all(order < 4.3), (errs, order)
 
 
+@pytest.mark.slow  # > 4 s: a whole coupled run or a subprocess
 def test_constant_stiffness_equal_sharing_and_torque_balance():
     gs = load_gearset("linparker1999", ["bearings.carrier_torsional_N_per_m=1e7"])
     p = DynamicsProblem(Stage.build(gs))
@@ -287,6 +288,7 @@ def test_strict_and_fast_math_agree():
     assert np.allclose(fast[n:], strict[n:], rtol=1e-8, atol=0)
 
 
+@pytest.mark.slow  # > 2 s: keeps the fast lane under 90 s
 def test_cli_modes_and_dynamics_json(tmp_path):
     import json
 

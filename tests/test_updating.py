@@ -237,7 +237,11 @@ def test_update_writes_a_posterior_result_set(prior_run):
     d = root / "out" / "prior.obs"
     assert m["directory"] == str(d) and m["kind"] == "posterior"
     post = pd.read_parquet(d / "posterior.parquet")
-    assert len(post) == 16 and post["weight"].sum() == pytest.approx(1.0)
+    # the wear coefficient is integrated out: each of the 16 particles (friction) stands for
+    # 64 equal-probability strata of its posterior of k
+    assert m["k_integration"]["applied"] and post["particle"].nunique() == 16
+    assert (post.groupby("particle").size() == m["k_integration"]["strata"]).all()
+    assert post["weight"].sum() == pytest.approx(1.0)
     assert (post["life_cycles"] > 1e4).all()  # conditional on survival to the observation
     assert {"round-000", "round-001"} <= {p.name for p in (d / "rounds").iterdir()}
     assert m["steps"][0]["resampled"] and len(m["steps"][0]["moves"]) == 2
@@ -334,11 +338,31 @@ def test_min_ess_above_the_particles_refused(prior_run, tmp_path):
 
 
 def test_observations_nobody_could_have_made_are_refused(prior_run, tmp_path):
-    root, _ = prior_run
+    """Alive at 3e4 cycles: every prior sample has ended by then at the k it was run with, but
+    with k integrated out a small enough k keeps each alive, so the update goes on and puts
+    the posterior where the gearbox survives; with k held as drawn (k not integrable) it is
+    refused, as no sample could have made the observations."""
+    root, m_ok = prior_run
+    late = OBS.format(value=1.0).replace('description = "one replica of the sun flank"', "alive_at_cycles = 3e4")
     bad = tmp_path / "late.toml"
-    bad.write_text(OBS.format(value=1.0).replace('description = "one replica of the sun flank"',
-                                                  "alive_at_cycles = 3e4"))
-    r = runner.invoke(app, ["update", str(root / "out" / "prior"), str(bad), "--out", str(tmp_path / "o")])
+    bad.write_text(late)
+    r = runner.invoke(app, ["update", str(root / "out" / "prior"), str(bad), "--out", str(tmp_path / "o"),
+                            *UPDATE_OPTS, "--json"])
+    assert r.exit_code == 0, r.output
+    m = json.loads(r.stdout)
+    post = pd.read_parquet(tmp_path / "o" / "prior.late" / "posterior.parquet")
+    assert ((post["life_cycles"] > 3e4) | post["censored"]).all() and m["log_evidence"] < m_ok["log_evidence"]
+    # the same prior with its wear coefficient held as drawn: listed per sample, nothing to integrate
+    import shutil
+
+    held = tmp_path / "held"
+    shutil.copytree(root / "out" / "prior", held)
+    man = json.loads((held / "manifest.json").read_text())
+    samples = pd.read_parquet(held / "samples.parquet")
+    man["spec_resolved"]["inputs"]["wear_coefficient_m2_per_N"] = {
+        "distribution": "listed", "values": samples["wear_coefficient_m2_per_N"].tolist()}
+    (held / "manifest.json").write_text(json.dumps(man))
+    r = runner.invoke(app, ["update", str(held), str(bad), "--out", str(tmp_path / "o2")])
     assert r.exit_code == 2 and "consistent" in r.output
 
 

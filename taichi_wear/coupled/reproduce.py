@@ -47,7 +47,7 @@ def default_settings() -> WearSettings:
     return WearSettings(cycle_limit=8e4, milestones=MILESTONES)
 
 
-def run_study(settings: WearSettings | None = None) -> dict:
+def run_study(settings: WearSettings | None = None, stage: Stage | None = None) -> dict:
     """The three runs of the study and the improved-vs-integral comparison.  ``settings``
     (default :func:`default_settings`) sets the resolution of the three coupled runs, e.g.
     coarse for a quick check; the milestones of the tables are always added, and the cycle
@@ -56,7 +56,7 @@ def run_study(settings: WearSettings | None = None) -> dict:
     if settings.cycle_limit < MILESTONES[-1]:
         raise ValueError(f"cycle_limit = {settings.cycle_limit:g}: the report's tables need {MILESTONES[-1]:g} cycles")
     settings = WearSettings(**{**settings.__dict__, "milestones": tuple(sorted(set(settings.milestones) | set(MILESTONES)))})
-    stage = Stage.build(load_gearset("chen2023"))
+    stage = stage or Stage.build(load_gearset("chen2023"))  # the paper's set
     gs = stage.gearset
     runs = {  # the paper's three cases, one sample each
         "all flanks, friction": SampleInputs.from_gearset(gs),

@@ -149,11 +149,17 @@ class Update:
 
     def _strata(self, particles: pd.DataFrame, weights: np.ndarray, given_k_prior: bool = False) -> pd.DataFrame:
         """Each particle as STRATA rows of equal probability under the posterior of k given it
-        (``given_k_prior``: under k's prior), with the life Lambda / k of each
+        (``given_k_prior``: under k's prior given survival to ``alive_at_cycles``, each particle
+        weighted by that survival's probability), with the life Lambda / k of each
         (:func:`taichi_wear.updating.kintegral.expand`)."""
         grid = self.kint.grid
         if given_k_prior:
-            cond = np.broadcast_to(grid.mass, (len(particles), len(grid.mass)))
+            lam = particles["k_life_m2_per_N"].to_numpy(dtype=float)
+            alive = particles["k_life_censored"].to_numpy(dtype=bool)[:, None] | (
+                lam[:, None] > grid.k[None, :] * self.obs.alive_at_cycles)
+            cond = np.where(alive, grid.mass[None, :], 0.0)
+            weights = np.asarray(weights, dtype=float) * cond.sum(axis=1)
+            weights = weights / weights.sum()
         else:
             cond = np.stack([self.kint.conditional[(src, int(i))] for src, i in
                              zip(particles["source"], particles["source_sample_id"])])
