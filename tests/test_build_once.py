@@ -233,3 +233,20 @@ def test_the_second_writer_of_an_update_is_told_it_is_an_update(prior_run, tmp_p
     line = one_error_line(r.output)
     assert "another taichi-wear update" in line and "campaign" not in line, line
     assert not (out / "prior.obs").exists()
+
+
+def test_tables_of_a_subset_equal_the_batch_rows_bit_for_bit():
+    """The coupled loop recomputes the tables of the samples that moved only: each sample's
+    table depends on its own deviation and load, not on the rest of the batch."""
+    from taichi_wear.dynamics.simulate import mesh_tables
+
+    stage = Stage.build(load_gearset("chen2023"))
+    rng = np.random.default_rng(4)
+    dev = rng.uniform(0, 4e-6, (5, 4, 41)).cumsum(-1) / 10
+    load = np.array([900.0, 1400.0, 1100.0, 2000.0, 700.0])  # different Hertz widths across the batch
+    full = mesh_tables(stage, dev, contact_load_N=load)
+    rows = np.array([False, True, False, True, True])
+    sub = mesh_tables(stage, dev[rows], contact_load_N=load[rows])
+    assert np.array_equal(full.k_N_per_m[rows], sub.k_N_per_m) and np.array_equal(full.e_m[rows], sub.e_m)
+    merged = mesh_tables(stage, dev, contact_load_N=load * 1.1).with_rows(rows, sub)
+    assert np.array_equal(merged.k_N_per_m[rows], full.k_N_per_m[rows])

@@ -88,7 +88,37 @@ def sobol_analysis(samples: pd.DataFrame, spec, confidence: float) -> dict:
         return {"note": "no output that every sample has uncensored: no Sobol indices"}
     for key, (desc, y) in outputs.items():
         out[key] = {"output": desc, **sobol_from_design(y, len(drawn), confidence)}
+    exact = _k_free_life_split(s, spec, drawn, confidence)
+    if exact is not None:
+        out["k_free_life"] = exact
     return out
+
+
+def _k_free_life_split(s: pd.DataFrame, spec, drawn: list, confidence: float) -> dict | None:
+    """Sobol indices of ln life = ln Lambda - ln k (docs/model.md section 12) where k is
+    integrable and no Lambda is censored: additive in an independent k, so k's first-order
+    and total index are exact, Var ln k / (Var ln Lambda + Var ln k), and every other input's
+    is its Saltelli index of ln Lambda scaled by Var ln Lambda / Var ln life."""
+    from . import kscale
+    from .sobol import sobol_from_design
+
+    ok, _ = kscale.applicable(spec)
+    if not ok or kscale.K_INPUT not in drawn or "k_life_m2_per_N" not in s or s["k_life_censored"].any():
+        return None
+    ln_lam = np.log(s["k_life_m2_per_N"].to_numpy(dtype=float))
+    kd = kscale.k_distribution(spec.inputs[kscale.K_INPUT])
+    v_lam, v_k = float(np.var(ln_lam)), float(kd.log_variance)
+    share = v_lam / (v_lam + v_k)
+    lam_split = sobol_from_design(ln_lam, len(drawn), confidence)
+    j = drawn.index(kscale.K_INPUT)
+    out = {"output": "ln(life) = ln(Lambda) - ln(k), k's share exact"}
+    for key in ("first_order", "total_order"):
+        v = [x * share for x in lam_split[key]]
+        v[j] = kscale.exact_k_share(kd, v_lam)
+        ci = [[lo * share, hi * share] for lo, hi in lam_split[f"{key}_ci"]]
+        ci[j] = [v[j], v[j]]
+        out[key], out[f"{key}_ci"] = v, ci
+    return out | {"n": lam_split["n"], "confidence": confidence}
 
 
 PRECISION_TARGETS = (0.01, 0.005)  # relative half-widths of the B10 interval the sizing is stated for
@@ -118,6 +148,8 @@ def k_integrated(ok: pd.DataFrame, spec, res: dict) -> dict:
         if b["estimate"] is None or km.get("censored_by_horizon") or km["estimate"] is None:
             continue
         lo, hi = km["ci"]
+        if lo is not None and hi is not None and not hi > lo:  # too few failures: Kaplan-Meier has no interval
+            continue
         if not ((lo is None or lo <= b["estimate"]) and (hi is None or b["estimate"] <= hi)):
             warnings.append(f"the k-integrated {name} {b['estimate']:.4g} lies outside the Kaplan-Meier interval "
                             f"[{_num(lo)}, {_num(hi)}]: the two disagree beyond their sampling error")
@@ -287,7 +319,7 @@ def _markdown(s: dict) -> str:
     L.append("\n## Sensitivity\n")
     if "note" in sob:
         L.append(f"Sobol indices: {sob['note']}.")
-    for key in ("wear", "life"):
+    for key in ("k_free_life", "wear", "life"):
         if key in sob:
             o = sob[key]
             L.append(f"Sobol indices of {o['output']} (Saltelli design, n = {o['n']}, {c} % bootstrap intervals):\n")

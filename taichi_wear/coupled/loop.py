@@ -238,8 +238,12 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
         deviation = wear if relief is None else relief + wear  # the deviation contact sees: relief, then wear
         for g in groups:
             t0 = time.perf_counter()
-            d_rows = g.rows(deviation)
-            g.tables = mesh_tables(stage, d_rows, contact_load_N=g.force)
+            d_rows, ran_rows = g.rows(deviation), g.rows(ran)
+            if g.tables is None or ran_rows.all():
+                g.tables = mesh_tables(stage, d_rows, contact_load_N=g.force)
+            elif ran_rows.any():  # the tables of the samples that moved; the others' wear, hence tables, did not
+                g.tables = g.tables.with_rows(ran_rows, mesh_tables(stage, d_rows[ran_rows],
+                                                                   contact_load_N=g.force[ran_rows]))
             t1 = time.perf_counter()
             if g.prob is None:
                 g.prob = DynamicsProblem(stage, g.tables, g.inputs, precision=precision, arch=arch)
@@ -247,7 +251,6 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
             else:
                 g.prob.set_tables(g.tables)
                 settle = st.settle_periods
-            ran_rows = g.rows(ran)
             g.res = g.prob.run(settle + st.record_periods, st.record_periods, st.steps_per_period, deviation_m=d_rows,
                                samples=None if ran_rows.all() else ran_rows, wear_samples_per_period=wear_samples(st))
             timings["stiffness_s"] += t1 - t0

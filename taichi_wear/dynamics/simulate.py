@@ -31,6 +31,13 @@ class MeshTables:
     info: np.ndarray        # [2, MeshInfo]: contact and table bookkeeping of each mesh type
     pitch_roll_m: np.ndarray  # [2] roll of the pitch point on gear 1
 
+    def with_rows(self, rows, new: "MeshTables") -> "MeshTables":
+        """These tables with the samples ``rows`` (a boolean mask) replaced by ``new``'s, which
+        holds those samples in order (each sample's table depends on its own deviation only)."""
+        k, e = self.k_N_per_m.copy(), self.e_m.copy()
+        k[rows], e[rows] = new.k_N_per_m, new.e_m
+        return MeshTables(k, e, self.info, self.pitch_roll_m)
+
     def mean_mesh_stiffness_N_per_m(self) -> np.ndarray:
         """[B, 2] mean over a mesh period, (1/p_b) int k(rho) drho."""
         drho = self.info[:, MeshInfo.TAB_DX]

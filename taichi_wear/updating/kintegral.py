@@ -18,9 +18,10 @@ rounds, and k is exact.
 The grid: a continuous prior is cut into ``GRID_CELLS`` cells equally spaced in ln k between
 its 1e-9 and 1 - 1e-9 quantiles, each cell carrying its exact prior probability
 (differences of the cdf) at its geometric midpoint; a discrete (empirical) prior is its own
-grid, exactly.  With 2048 cells over the +-6 sigma of the default campaign's lognormal the
-cells are 0.0013 sigma wide, ~1/50 of the narrowest posterior of the tests (two wear
-inspections at 0.2 um); halving the cells moves the weights < 1e-6 (tests).
+grid, exactly.  With 2048 cells over the +-6 sigma of a lognormal the cells are 0.006 sigma
+wide in ln k, ~1/20 of the narrowest posterior of the tests (one wear inspection at 0.03 um:
+0.11 sigma); halving them moved the log marginal likelihood by 1.8e-7 and the posterior mean
+of k by 3e-8 relative (a 0.1 um inspection, tests/test_kintegral.py's case).
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
+from .likelihood import histories
 from .observations import Observations
 
 K = "wear_coefficient_m2_per_N"
@@ -81,34 +83,14 @@ def marginal_likelihood(stages: pd.DataFrame, samples: pd.DataFrame, obs: Observ
     """The likelihood of the observations integrated over k's prior, for each row of
     ``samples`` (sample_id, k_life_m2_per_N, k_life_censored, status) from its stage rows in
     k-normalised cycles (``k_cycles_m2_per_N``)."""
-    ids = samples["sample_id"].to_numpy()
-    N, G, J = len(ids), len(grid.k), len(obs.cycles)
+    N, G, J = len(samples), len(grid.k), len(obs.cycles)
     pred = np.full((N, G, J), np.nan)
-    pos = {int(s): i for i, s in enumerate(ids)}
-    bins = np.asarray(obs.duty_bin)
     lam_obs = grid.k[:, None] * obs.cycles[None, :]  # [G, J] the k-normalised cycles of each observation
-    for b in np.unique(bins):
-        rows = stages if "duty_bin" not in stages else stages[stages["duty_bin"] == b]
-        js = np.flatnonzero(bins == b)
-        cols = sorted({obs.quantity[j] for j in js})
-        s = rows[["sample_id", "k_cycles_m2_per_N", *cols]].sort_values(["sample_id", "k_cycles_m2_per_N"],
-                                                                         kind="stable")
-        sid = s["sample_id"].to_numpy()
-        if not len(sid):
-            continue
-        starts = np.flatnonzero(np.r_[True, sid[1:] != sid[:-1]])
-        ends = np.r_[starts[1:], len(sid)]
-        lam = s["k_cycles_m2_per_N"].to_numpy()
-        vals = {q: s[q].to_numpy(dtype=float) for q in cols}
-        by_q = {q: js[np.array([obs.quantity[j] == q for j in js])] for q in cols}
-        for a, e in zip(starts, ends):
-            i = pos.get(int(sid[a]))
-            if i is None:
-                continue
-            for q, jq in by_q.items():
-                x = lam_obs[:, jq]
-                v = np.interp(x, lam[a:e], vals[q][a:e])  # linear in lambda: exact for wear (section 11)
-                pred[i][:, jq] = np.where(x <= lam[e - 1] * (1 + 1e-12), v, np.nan)
+    for i, by_q, lam, vals in histories(stages, samples["sample_id"].to_numpy(), obs, time="k_cycles_m2_per_N"):
+        for q, jq in by_q.items():
+            x = lam_obs[:, jq]
+            v = np.interp(x, lam, vals[q])  # linear in lambda: exact for wear (section 11)
+            pred[i][:, jq] = np.where(x <= lam[-1] * (1 + 1e-12), v, np.nan)
     r = (obs.value_si - pred) / obs.std_si
     ll = np.sum(-0.5 * r**2 - np.log(obs.std_si) - 0.5 * np.log(2 * np.pi), axis=-1)  # [N, G]
     life_lam = samples["k_life_m2_per_N"].to_numpy(dtype=float)

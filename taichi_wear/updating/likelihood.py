@@ -20,35 +20,40 @@ from .observations import Observations
 CONFIDENCE = 0.9  # level of every interval, as in the life analysis
 
 
-def predict(stages: pd.DataFrame, sample_ids: np.ndarray, obs: Observations) -> np.ndarray:
-    """[N, J] the observed quantities of each sample at the observed cycles; NaN where the
-    sample's history ends before the observation (its life ended) or it has no rows.  With
-    a duty cycle, observation j reads the rows of its duty bin ``obs.duty_bin[j]``."""
-    sample_ids = np.asarray(sample_ids)
-    out = np.full((len(sample_ids), len(obs.cycles)), np.nan)
-    pos = {int(s): i for i, s in enumerate(sample_ids)}
+def histories(stages: pd.DataFrame, sample_ids, obs: Observations, time: str = "cycles"):
+    """Each sample's stage history as the observations read it: yields (row of the sample in
+    ``sample_ids``, {quantity: observation indices j}, the history's ``time`` column [S],
+    {quantity: values [S]}), the rows of observation j's duty bin, sorted in time."""
+    pos = {int(s): i for i, s in enumerate(np.asarray(sample_ids))}
     bins = np.asarray(obs.duty_bin)
     for b in np.unique(bins):
         rows = stages if "duty_bin" not in stages else stages[stages["duty_bin"] == b]
         js = np.flatnonzero(bins == b)
         cols = sorted({obs.quantity[j] for j in js})
-        s = rows[["sample_id", "cycles", *cols]].sort_values(["sample_id", "cycles"], kind="stable")
+        s = rows[["sample_id", time, *cols]].sort_values(["sample_id", time], kind="stable")
         ids = s["sample_id"].to_numpy()
         if not len(ids):
             continue
         starts = np.flatnonzero(np.r_[True, ids[1:] != ids[:-1]])
         ends = np.r_[starts[1:], len(ids)]
-        cyc = s["cycles"].to_numpy()
+        t = s[time].to_numpy()
         vals = {q: s[q].to_numpy(dtype=float) for q in cols}
         by_q = {q: js[np.array([obs.quantity[j] == q for j in js])] for q in cols}  # observations of each column
         for a, e in zip(starts, ends):
             i = pos.get(int(ids[a]))
-            if i is None:
-                continue
-            c = cyc[a:e]
-            for q, jq in by_q.items():
-                reach = obs.cycles[jq] <= c[-1] * (1 + 1e-12)
-                out[i, jq[reach]] = np.interp(obs.cycles[jq[reach]], c, vals[q][a:e])
+            if i is not None:
+                yield i, by_q, t[a:e], {q: v[a:e] for q, v in vals.items()}
+
+
+def predict(stages: pd.DataFrame, sample_ids: np.ndarray, obs: Observations) -> np.ndarray:
+    """[N, J] the observed quantities of each sample at the observed cycles; NaN where the
+    sample's history ends before the observation (its life ended) or it has no rows.  With
+    a duty cycle, observation j reads the rows of its duty bin ``obs.duty_bin[j]``."""
+    out = np.full((len(sample_ids), len(obs.cycles)), np.nan)
+    for i, by_q, c, vals in histories(stages, sample_ids, obs):
+        for q, jq in by_q.items():
+            reach = obs.cycles[jq] <= c[-1] * (1 + 1e-12)
+            out[i, jq[reach]] = np.interp(obs.cycles[jq[reach]], c, vals[q])
     return out
 
 
