@@ -182,7 +182,7 @@ def test_ten_thousand_observations_are_read_at_once_without_warnings():
 
 def test_a_huge_duty_table_is_refused_in_one_short_line(tmp_path):
     duty = tmp_path / "duty.toml"
-    duty.write_text("[duty]\n" + "".join(f"[[duty.bin]]\ntorque_Nm = 50.0\nspeed_rpm = 1500.0\nfraction = 1e-4\n"
+    duty.write_text("[duty]\n" + "".join("[[duty.bin]]\ntorque_Nm = 50.0\nspeed_rpm = 1500.0\nfraction = 1e-4\n"
                                          for _ in range(10_000)))
     r = runner.invoke(app, ["simulate", "--duty", str(duty), "--out", str(tmp_path / "o")])
     assert r.exit_code == 2

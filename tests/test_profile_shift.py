@@ -5,7 +5,6 @@ that undercut or point."""
 
 import math
 
-import numpy as np
 import pytest
 
 from taichi_wear.stage import Stage

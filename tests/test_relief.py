@@ -14,7 +14,6 @@ from taichi_wear.stage import SampleInputs
 from taichi_wear.errors import SpecError
 from taichi_wear.gearset import load_gearset
 from taichi_wear.deviation import relief_deviation_m
-from taichi_wear.geometry import PlanetaryGeometry
 
 runner = CliRunner()
 

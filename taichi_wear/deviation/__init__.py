@@ -12,13 +12,18 @@ wear limits apply to wear alone.  Arrays of deviations are [B, 4, n_profile], fl
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..choices import RELIEF_SHAPES
 from ..layouts import FlankGrid
 
+if TYPE_CHECKING:  # annotations only: the geometry builds on nothing here
+    from ..geometry import Flank, PlanetaryGeometry, Tooth
 
-def flank_grid(geo: "PlanetaryGeometry", n_profile: int) -> np.ndarray:
+
+def flank_grid(geo: PlanetaryGeometry, n_profile: int) -> np.ndarray:
     """[4, FlankGrid]: first roll distance, spacing [m] and its inverse [1/m] of each flank's
     wear grid of ``n_profile`` points."""
     roll0 = np.array([f.roll_min_m for f in geo.flanks])
@@ -101,7 +106,7 @@ def contact_averaged_deviation_m(profile_m, grid_row, rho_m, half_width_roll_m):
 RELIEF_EXPONENT = dict(zip(RELIEF_SHAPES, (1.0, 2.0)))  # of the relief over its length
 
 
-def relief_deviation_m(tooth: "Tooth", flank: "Flank", roll_m, tip_m: float = 0.0, tip_length_m: float = 0.0,
+def relief_deviation_m(tooth: Tooth, flank: Flank, roll_m, tip_m: float = 0.0, tip_length_m: float = 0.0,
                        root_m: float = 0.0, root_length_m: float = 0.0, shape: str = "linear") -> np.ndarray:
     """Profile deviation [m] of a relieved spur flank at roll distances ``roll_m``: material
     removed normal to the involute, along the line of action (the direction of the profile
@@ -125,7 +130,7 @@ def relief_deviation_m(tooth: "Tooth", flank: "Flank", roll_m, tip_m: float = 0.
     return out
 
 
-def relief_profiles_m(geo: "PlanetaryGeometry", modifications, n_profile: int) -> np.ndarray:
+def relief_profiles_m(geo: PlanetaryGeometry, modifications, n_profile: int) -> np.ndarray:
     """[4, n_profile] relief of every flank on its wear grid (flank order of FLANK_NAMES);
     ``modifications`` has ``sun``, ``planet``, ``ring`` with the fields of
     ``gearset.ProfileModification``."""

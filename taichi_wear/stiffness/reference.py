@@ -20,7 +20,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..deviation import deviation_at
-from ..layouts import BeamContact as BC, BeamSection as BS, Compliance, FlankGrid, ToothParam as TP
+from ..layouts import BeamContact as BC, BeamSection as BS, Compliance, ToothParam as TP
 from . import sainsot
 from .tooth import beam_sections
 
