@@ -334,7 +334,11 @@ def _markdown(s: dict) -> str:
         L.append("| input | Spearman rho with life (biased toward 0 by censoring) | p |\n|---|---|---|")
         for k, v in sp.items():
             L.append(f"| {k} | {v['spearman']:+.3f} | {v['p_value']:.2g} |")
-    L.append("\nRead first the Kaplan-Meier B-lives: they assume no distribution. A parametric B-life is worth more "
+    if ki.get("applied"):
+        L.append("\nRead first the B-lives with the wear coefficient integrated out: exact in k, their intervals carry "
+                 "only the sampling of the other inputs; Kaplan-Meier is the distribution-free check beside them.")
+    L.append("\nRead first the Kaplan-Meier B-lives among the sampled estimates: they assume no distribution. "
+             "A parametric B-life is worth more "
              "only where its candidate follows the Kaplan-Meier curve (reliability.png, probability.png) and no "
              "warning above says otherwise; a B-life beyond the horizon is not known from this campaign.")
     if s["figures"]:
