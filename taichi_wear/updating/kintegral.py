@@ -84,15 +84,23 @@ def marginal_likelihood(stages: pd.DataFrame, samples: pd.DataFrame, obs: Observ
     ``samples`` (sample_id, k_life_m2_per_N, k_life_censored, status) from its stage rows in
     k-normalised cycles (``k_cycles_m2_per_N``)."""
     N, G, J = len(samples), len(grid.k), len(obs.cycles)
-    pred = np.full((N, G, J), np.nan)
     lam_obs = grid.k[:, None] * obs.cycles[None, :]  # [G, J] the k-normalised cycles of each observation
-    for i, by_q, lam, vals in histories(stages, samples["sample_id"].to_numpy(), obs, time="k_cycles_m2_per_N"):
+    ids = samples["sample_id"].to_numpy()
+
+    def read(lam, vals, q, jq):  # [G, len(jq)] the quantity at k N_j, NaN past the history's end
+        x = lam_obs[:, jq]
+        v = np.interp(x, lam, vals[q])  # linear in lambda: exact for wear (section 11)
+        return np.where(x <= lam[-1] * (1 + 1e-12), v, np.nan)
+
+    # two passes over the histories, [G, J] of one sample at a time: memory O(N G + G J), not O(N G J)
+    ll = np.zeros((N, G))
+    terms = np.zeros(N, dtype=np.int64)  # observations each sample's history covers
+    for i, by_q, lam, vals in histories(stages, ids, obs, time="k_cycles_m2_per_N"):
         for q, jq in by_q.items():
-            x = lam_obs[:, jq]
-            v = np.interp(x, lam, vals[q])  # linear in lambda: exact for wear (section 11)
-            pred[i][:, jq] = np.where(x <= lam[-1] * (1 + 1e-12), v, np.nan)
-    r = (obs.value_si - pred) / obs.std_si
-    ll = np.sum(-0.5 * r**2 - np.log(obs.std_si) - 0.5 * np.log(2 * np.pi), axis=-1)  # [N, G]
+            r = (obs.value_si[jq] - read(lam, vals, q, jq)) / obs.std_si[jq]
+            ll[i] += np.sum(-0.5 * r**2 - np.log(obs.std_si[jq]) - 0.5 * np.log(2 * np.pi), axis=-1)
+            terms[i] += len(jq)
+    ll[terms < J] = -np.inf  # no stage rows for an observation
     life_lam = samples["k_life_m2_per_N"].to_numpy(dtype=float)
     ended = ~samples["k_life_censored"].to_numpy(dtype=bool)
     dead = ended[:, None] & (life_lam[:, None] <= grid.k[None, :] * obs.alive_at_cycles)  # life over before
@@ -106,8 +114,11 @@ def marginal_likelihood(stages: pd.DataFrame, samples: pd.DataFrame, obs: Observ
     total = w.sum(axis=1)
     log_l = np.where(finite, top + np.log(np.where(finite, total, 1.0)), -np.inf)
     cond = np.where(finite[:, None], w / np.where(finite, total, 1.0)[:, None], 0.0)
-    predicted = np.einsum("ng,ngj->nj", cond, np.nan_to_num(pred))
-    predicted[~finite] = np.nan
+    predicted = np.full((N, J), np.nan)
+    for i, by_q, lam, vals in histories(stages, ids, obs, time="k_cycles_m2_per_N"):
+        if finite[i]:
+            for q, jq in by_q.items():
+                predicted[i, jq] = cond[i] @ np.nan_to_num(read(lam, vals, q, jq))
     return Marginal(log_l, cond, predicted)
 
 
