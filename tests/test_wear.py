@@ -320,6 +320,49 @@ def test_contact_averaged_deviation_is_exact_and_well_posed():
     assert mean_smooth == pytest.approx(1e-6 * (2.5e-3 - x0) / (xf[-1] - x0), rel=1e-9)  # linear: its centre
 
 
+def test_contact_average_holds_to_the_exact_segment_integral():
+    """The Hertz-zone average by prefix sums and Gauss-Chebyshev nodes (a cost that does not grow
+    with the flank grid) against the exact segment-by-segment integral (the oracle,
+    taichi_wear/deviation/reference.py) on flank grids of 161 to 1281 points, half-widths in roll
+    of 1/120 to 1/30 of the flank (those of mesh_tables on chen2023) and zones that overhang
+    either flank end; narrow zones, zones off the flank, flat and linear profiles exactly."""
+    from taichi_wear.deviation import contact_averaged_deviation_m
+    from taichi_wear.deviation.reference import contact_averaged_deviation_exact_m
+    from taichi_wear.layouts import FlankGrid
+
+    rng = np.random.default_rng(3)
+    x0, length = 4.2e-3, 9.6e-3
+    for n in (161, 321, 641, 1281):
+        dx = length / (n - 1)
+        grid = FlankGrid.pack(roll0=x0, droll=dx, inv_droll=1 / dx)
+        s = np.arange(n) / (n - 1)
+        # a worn-like profile: smooth, a peak of the Hertz width at the root end, a kink mid-flank
+        # and a tip ramp, plus grid-scale roughness
+        prof = 1e-6 * (2 + np.sin(2.3 * s + 0.4) + s**2 + 3 * np.clip(1 - np.abs(s - 0.012) / 0.012, 0, None)
+                       + 2 * np.clip((s - 0.97) / 0.03, 0, None) + np.abs(s - 0.4))
+        prof = prof[None] * np.array([[1.0], [0.5]]) + 2e-8 * rng.standard_normal((2, n))
+        rho = x0 + length * np.linspace(-0.01, 1.01, 257)[None]
+        h = length * rng.uniform(1 / 120, 1 / 30, (2, 257))
+        got = contact_averaged_deviation_m(prof, grid, rho, h)
+        exact = contact_averaged_deviation_exact_m(prof, grid, rho, h)
+        # 16 nodes: the rule's error falls as n^-4 (G, the second prefix integral, is C2; its third
+        # derivative jumps where the profile kinks); measured 3.2e-6 to 4.3e-6 of max |e| here
+        # over the four grids and 2e-6 to 3.5e-6 on worn chen2023 profiles (8 nodes: 7e-5), so
+        # 1e-5 leaves a factor 2 of margin and is 10x under the 1e-4 aimed at (1 nm of a 10 um
+        # profile error, against micrometre wear increments per stage)
+        assert np.abs(got - exact).max() < 1e-5 * np.abs(prof).max(), n
+        # zones under half a cell each side (and h = 0), a zone off the flank: exact, or the point value
+        ends = [[x0 - 0.3 * dx, x0 + length + 0.2 * dx, x0 - 0.1, x0 + 7.5 * dx]]
+        rho_n = np.concatenate([rho[:, ::16], ends], axis=1)
+        h_n = np.concatenate([dx * rng.uniform(0.0, 0.5, (2, rho_n.shape[1] - 1)), np.zeros((2, 1))], axis=1)
+        assert np.allclose(contact_averaged_deviation_m(prof, grid, rho_n, h_n),
+                           contact_averaged_deviation_exact_m(prof, grid, rho_n, h_n), rtol=1e-12, atol=0)
+        # a linear profile: G is cubic, integrated exactly, in the zone and across the flank ends
+        lin = 1e-6 * (1.0 + 2.0 * s)[None]
+        assert np.allclose(contact_averaged_deviation_m(lin, grid, rho, h[:1]),
+                           contact_averaged_deviation_exact_m(lin, grid, rho, h[:1]), rtol=1e-12, atol=0)
+
+
 def test_ab2_stage_update_is_second_order():
     """The stage rate extrapolates the last two rates linearly: exact for a rate linear in
     cycles (the mean over the stage is the rate at its midpoint), bounded, never negative."""
