@@ -95,10 +95,19 @@ class RowScalar(Layout):
 class Stat(Layout):
     """Running statistics of a recorded channel, [B, n_channels, size]."""
 
-    SUM = 0
-    SUM_SQ = 1
+    SUM = 0         # int (x - shift) dt over the recorded periods [unit s]
+    SUM_SQ = 1      # int (x - shift)^2 dt [unit^2 s]
     MIN = 2
     MAX = 3
+    SHIFT = 4       # the first recorded value: sums about it do not cancel (the std of a large mean)
+
+
+class Node(Layout):
+    """One step boundary of a mesh period's schedule (``dynamics.schedule``), [M + 1, size]."""
+
+    PHASE = 0       # time since the period's start / mesh period [-]
+    COS = 1         # cos(2 pi PHASE), for the DTE Fourier sums
+    SIN = 2         # sin(2 pi PHASE)
 
 
 class Energy(Layout):
@@ -146,6 +155,13 @@ class WearIntegral(Layout):
     PASSES = 3      # passes of the contact over the point [-]
     P0_PASSES = 4   # peak pressure x passes [Pa]
     P_SLIDE_DT = 5  # int p |v_slide| dt [Pa m]
+
+
+class PassIntegral(Layout):
+    """Closed-form pass sums of every flank point over the recorded periods, [B, 4, n_prof,
+    size] (``wear.kernels.func_deposit_flank``)."""
+
+    LOAD_SLIDE = 0  # sum over passes of pair load x |sliding speed| as the contact centre crosses the point [N m/s]
 
 
 class ContactSample(Layout):

@@ -9,6 +9,7 @@ from taichi_wear.stage import Stage
 from taichi_wear.dynamics.model import build_model
 from taichi_wear.dynamics.modes import mode_table
 from taichi_wear.dynamics.reference import NumpyDynamics
+from taichi_wear.layouts import Node
 from taichi_wear.dynamics.simulate import DynamicsProblem, mesh_tables
 from taichi_wear.stage import SampleInputs
 from taichi_wear.gearset import load_gearset
@@ -147,11 +148,14 @@ def test_kernel_equals_numpy_reference():
     p = DynamicsProblem(Stage.build(gs), mesh_tables(Stage.build(gs), batch=B), inputs)
     ref = NumpyDynamics(p)
     q, v = p.q.copy(), p.v.copy()
-    dt = 1 / p.mesh_frequency_Hz[0] / 128
-    for s in range(256):
-        q, v = ref.step(q, v, s * dt, dt, (s + 1) * dt)
+    period = 1 / p.mesh_frequency_Hz[0]
+    phase = p.schedule(128)[:, Node.PHASE]  # the kernel's step boundaries: every contact event on one
+    assert 128 <= len(phase) - 1 < 128 + 3 * 2 * gs.n_planets
+    for n in range(2):
+        for a, b in zip(phase[:-1], phase[1:]):
+            q, v = ref.step(q, v, (n + a) * period, (n + b) * period)
     p.run(2, 1, steps_per_period=128)
-    # same float64 arithmetic in another order, 256 steps through contact switches
+    # same float64 arithmetic in another order, 2 x 128 steps through contact switches
     assert np.allclose(p.q, q, rtol=1e-9, atol=1e-9 * np.abs(q).max())
     assert np.allclose(p.v, v, rtol=1e-9, atol=1e-9 * np.abs(v).max())
 

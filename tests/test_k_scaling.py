@@ -16,7 +16,7 @@ K = 1.7e-15
 SCALE = 3.7  # not a power of two: the products round differently, the history must not
 # a coarse but complete run: every criterion, no milestone, a cycle limit no sample reaches
 FAST = WearSettings(cycle_limit=1e7, wear_limit_m=3e-6, n_profile=41, steps_per_period=256,
-                    wear_samples_per_period=64, first_settle_periods=3, settle_periods=1, max_increment_m=1e-6)
+                    first_settle_periods=3, settle_periods=1, max_increment_m=1e-6)
 # 1e-12 relative: ~50 stages of float64 arithmetic in which k and 1/k do not cancel exactly
 # (each stage ~10 roundings of ~1e-16); a real k-dependence would show at the stage-length
 # error, ~1e-4.

@@ -38,21 +38,14 @@ def refinements(base: WearSettings) -> dict[str, WearSettings]:
     """Each resolution setting refined alone (doubled points, halved step and stage, twice
     the contact-integral samples, doubled periods), and all together."""
     pts = replace(base, n_profile=2 * base.n_profile - 1)  # nests the grid: every old point stays
-    every = base.wear_samples_per_period >= base.steps_per_period  # contact integrals on every step
-    steps = replace(base, steps_per_period=2 * base.steps_per_period,
-                    wear_samples_per_period=2 * base.wear_samples_per_period if every else base.wear_samples_per_period)
+    steps = replace(base, steps_per_period=2 * base.steps_per_period)
     stage = replace(base, max_increment_m=base.max_increment_m / 2)
-    contact = replace(base, wear_samples_per_period=2 * base.wear_samples_per_period)
     periods = replace(base, settle_periods=2 * base.settle_periods + 1, record_periods=2 * base.record_periods,
                       first_settle_periods=2 * base.first_settle_periods)
     together = replace(periods, n_profile=pts.n_profile, steps_per_period=steps.steps_per_period,
-                       max_increment_m=stage.max_increment_m,
-                       wear_samples_per_period=max(contact.wear_samples_per_period, steps.wear_samples_per_period))
-    out = {"base": base, "flank points x2": pts, "time step / 2": steps, "stage / 2": stage,
-           "contact samples x2": contact, "periods x2": periods, "all refined": together}
-    if every:  # the contact is sampled on every step already: only a finer step refines it
-        del out["contact samples x2"]
-    return out
+                       max_increment_m=stage.max_increment_m)
+    return {"base": base, "flank points x2": pts, "time step / 2": steps, "stage / 2": stage,
+            "periods x2": periods, "all refined": together}
 
 
 def _run(stage, inputs, settings: WearSettings) -> dict:
@@ -107,7 +100,7 @@ def convergence_study(stage, base: WearSettings | None = None, reference: WearSe
 
 def _settings_dict(s: WearSettings) -> dict:
     keys = ("n_profile", "steps_per_period", "max_increment_m", "first_settle_periods", "settle_periods",
-            "record_periods", "wear_samples_per_period", "stage_update")
+            "record_periods", "wear_integration", "stage_update")
     return {k: getattr(s, k) for k in keys}
 
 
@@ -115,7 +108,7 @@ def format_table(res: dict) -> str:
     b = res["base"]
     lines = [f"base: {b['n_profile']} flank points, {b['steps_per_period']} steps per mesh period, "
              f"{b['max_increment_m'] * 1e6:g} um stages, {b['first_settle_periods']} + {b['settle_periods']} settle / "
-             f"{b['record_periods']} recorded periods, {b['wear_samples_per_period']} contact samples per period, "
+             f"{b['record_periods']} recorded periods, {b['wear_integration']} wear integrals, "
              f"{b['stage_update']} stages; {res['samples']} samples to {res['wear_limit_m'] * 1e6:g} um",
              f"{'setting':18s} {'cost':>8s} {'x base':>7s} {'life':>9s} {'profile':>9s} {'DTE std':>9s}"]
     for r in res["rows"]:

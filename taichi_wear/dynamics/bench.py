@@ -71,12 +71,12 @@ def time_numpy(batch: int, min_sample_steps: float = 2e5, repeats: int = REPEATS
     q, v = p.q.copy(), p.v.copy()
     dt = 1 / p.mesh_frequency_Hz[0] / 256
     steps = max(5, min(int(np.ceil(min_sample_steps / batch)), max_steps))
-    ref.step(q, v, 0.0, dt)
+    ref.step(q, v, 0.0, dt)  # warm-up
     best = 0.0
     for _ in range(repeats):
         t = time.perf_counter()
         for s in range(steps):
-            q, v = ref.step(q, v, s * dt, dt, (s + 1) * dt)
+            q, v = ref.step(q, v, s * dt, (s + 1) * dt)
         best = max(best, batch * steps / (time.perf_counter() - t))
     return best
 

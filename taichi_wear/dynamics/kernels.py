@@ -24,12 +24,15 @@ the optimisers simplify floating-point expressions within a sample (1.8x).
 import functools
 
 from ..backend import ti
-from ..layouts import (CosSin, Energy, GeoScalar as G, MeshInfo as MI, PairContact, PairTable, RowScalar as R,
-                       SampleParam as P, Stat, channel_layout, diag_layout, record_layout)
-from ..wear.kernels import func_accumulate_pair
+from ..layouts import (CosSin, Energy, GeoScalar as G, MeshInfo as MI, Node, PairContact, PairTable,
+                       RowScalar as R, SampleParam as P, Stat, channel_layout, diag_layout, record_layout)
+from ..wear.kernels import func_accumulate_pair, func_deposit_pair
 from .rk4 import RK4
 
 N_HARM = 5  # DTE harmonics recorded (1 ... N_HARM x mesh frequency)
+# the kernel's wear-integral variants (template argument ``wear``): none, or by choices.WEAR_INTEGRATIONS
+WEAR_OFF, WEAR_HERTZ_ZONE, WEAR_PASS = 0, 1, 2
+WEAR_VARIANT = {"hertz_zone": WEAR_HERTZ_ZONE, "pass": WEAR_PASS}
 
 
 def n_channels(n_planets: int) -> int:
@@ -275,28 +278,32 @@ def integrator(real_name: str = "f64"):
         return rec
 
     @ti.func
-    def record(N: ti.template(), S: ti.template(), wear: ti.template(), b, r, rec, cs1, sn1, dt,
-               stats: ti.template(), harm: ti.template(), energy: ti.template(), series: ti.template(),
-               scratch: ti.template(), wprof: ti.template(), wgrid: ti.template(), wpar: ti.template(),
-               wacc: ti.template(), geo, roll_speed, wear_stride):
-        """Add recorded step ``r`` of sample ``b`` (``record_values`` ``rec``) to the
-        statistics, the DTE Fourier sums (cos, sin of the mesh phase: cs1, sn1), the work
-        integrals and, with ``wear``, on every ``wear_stride``-th step the flank wear integrals
-        of the contact over the ``wear_stride`` steps around it (exact for a centre moving
-        linearly: the contact-integral sampling is set apart from the RK4 step)."""
+    def record(N: ti.template(), S: ti.template(), wear: ti.template(), b, r, rec, cs1, sn1, w, node: ti.template(),
+               stats: ti.template(), harm: ti.template(), energy: ti.template(), series: ti.template()):
+        """Add one end of recorded step ``r`` of sample ``b`` (``record_values`` ``rec``) with
+        quadrature weight ``w`` [s] to the statistics, the DTE Fourier sums (cos, sin of the
+        mesh phase: cs1, sn1) and the work integrals: the trapezoid rule over every step, its
+        start (``node``, which also gives min, max and the series) and its end each with half
+        the step.  Steps end on the contact events (``DynamicsProblem.run``), so each step's
+        integrand is smooth and the rule second order whatever the jumps between steps.  The
+        sums run about the first recorded value (``Stat.SHIFT``), so the std of a channel
+        with a large mean does not cancel."""
         C = ti.static(channel_layout(N))
-        R = ti.static(record_layout(N, S, wear))
+        R = ti.static(record_layout(N, S, wear > 0))
         for j in ti.static(range(C.size)):  # channel j: row j of the statistics and of the series
             x = rec[R.channels[j]]
-            if r == 0:
-                stats[b, j, Stat.MIN] = x
-                stats[b, j, Stat.MAX] = x
-            stats[b, j, Stat.SUM] = stats[b, j, Stat.SUM] + x
-            stats[b, j, Stat.SUM_SQ] = stats[b, j, Stat.SUM_SQ] + x * x
-            stats[b, j, Stat.MIN] = ti.min(stats[b, j, Stat.MIN], x)
-            stats[b, j, Stat.MAX] = ti.max(stats[b, j, Stat.MAX], x)
-            if r < series.shape[1]:
-                series[b, r, j] = x
+            if ti.static(node):
+                if r == 0:
+                    stats[b, j, Stat.MIN] = x
+                    stats[b, j, Stat.MAX] = x
+                    stats[b, j, Stat.SHIFT] = x
+                stats[b, j, Stat.MIN] = ti.min(stats[b, j, Stat.MIN], x)
+                stats[b, j, Stat.MAX] = ti.max(stats[b, j, Stat.MAX], x)
+                if r < series.shape[1]:
+                    series[b, r, j] = x
+            d = x - stats[b, j, Stat.SHIFT]
+            stats[b, j, Stat.SUM] = stats[b, j, Stat.SUM] + w * d
+            stats[b, j, Stat.SUM_SQ] = stats[b, j, Stat.SUM_SQ] + w * d * d
         cs = cs1
         sn = sn1
         for h in ti.static(range(N_HARM)):
@@ -305,59 +312,109 @@ def integrator(real_name: str = "f64"):
                 sn = sn * cs1 + cs * sn1
                 cs = cn
             # DTE of planet 0 on its sun-planet (0) and ring-planet (1) mesh
-            dte_sp = rec[R.channels[C.dte_sp[0]]]
-            dte_rp = rec[R.channels[C.dte_rp[0]]]
+            dte_sp = w * rec[R.channels[C.dte_sp[0]]]
+            dte_rp = w * rec[R.channels[C.dte_rp[0]]]
             harm[b, 0, h, CosSin.COS] = harm[b, 0, h, CosSin.COS] + dte_sp * cs
             harm[b, 0, h, CosSin.SIN] = harm[b, 0, h, CosSin.SIN] + dte_sp * sn
             harm[b, 1, h, CosSin.COS] = harm[b, 1, h, CosSin.COS] + dte_rp * cs
             harm[b, 1, h, CosSin.SIN] = harm[b, 1, h, CosSin.SIN] + dte_rp * sn
         for e in ti.static(range(Energy.size())):
-            energy[b, e] = energy[b, e] + rec[R.power[e]] * dt
-        if ti.static(wear):
-            if r % wear_stride == 0:
-                # through a per-sample row of global memory, so that one copy of the wear code
-                # serves every pair slot (a loop over a local vector would be unrolled 2 N S times)
-                # (row k of ``scratch`` is row k of the contacts block, R.contacts.rows[k])
-                nc = ti.static(R.contacts.width * S)
-                for m in ti.static(range(2 * N)):
-                    for k in ti.static(range(nc * m, nc * (m + 1))):
-                        scratch[b, k] = rec[R.contacts.rows[k]]
-                half_step = 0.5 * roll_speed * dt * wear_stride
-                inv_v = 1.0 / roll_speed
-                for k in range(2 * N * S):  # pair slot k = S m + i of mesh m
-                    at = ti.static(PairContact.size()) * k
-                    fi = scratch[b, at + PairContact.FORCE]
-                    if fi > 0.0:
-                        func_accumulate_pair(wprof, wgrid, wpar, wacc, b, k // S >= N, scratch[b, at + PairContact.ROLL],
-                                             fi, ti.abs(scratch[b, at + PairContact.SLIDE]), geo[G.R_SUN], geo[G.R_RING],
-                                             geo[G.R_PLANET], half_step, inv_v)
+            energy[b, e] = energy[b, e] + rec[R.power[e]] * w
+
+    @ti.func
+    def keep_contacts(N: ti.template(), S: ti.template(), b, rec, scratch: ti.template(), at: ti.template()):
+        """Copy the pair contacts of a recorded instant into block ``at`` (0: the step's start,
+        1: its end) of the sample's scratch row, where one copy of the wear code reads them
+        for every pair slot (a loop over a local vector would be unrolled 2 N S times)."""
+        R = ti.static(record_layout(N, S, True))
+        nc = ti.static(R.contacts.width * S)  # contact rows of one mesh
+        for m in ti.static(range(2 * N)):  # nested: static loops of <= 32 entries compile faster
+            for k in ti.static(range(nc * m, nc * (m + 1))):
+                scratch[b, at * 2 * N * nc + k] = rec[R.contacts.rows[k]]
+
+    @ti.func
+    def hertz_zone_wear(N: ti.template(), S: ti.template(), b, scratch: ti.template(), blk: ti.template(),
+                        wprof: ti.template(), wgrid: ti.template(), wpar: ti.template(), wacc: ti.template(), geo,
+                        roll_speed, dt):
+        """The exact Hertz-zone integrals (``wear.kernels.func_accumulate_pair``) of one half
+        of a step: its first half with the contacts of its start (scratch block ``blk`` 0),
+        its second half with those of its end (block 1), so that the steps' halves tile the
+        time axis exactly whatever their lengths."""
+        quarter = 0.25 * roll_speed * dt  # the centre's travel over a quarter of the step
+        offset = ti.static(1.0 if blk == 0 else -1.0) * quarter  # the half's midpoint, from the instant
+        inv_v = 1.0 / roll_speed
+        for k in range(2 * N * S):  # pair slot k = S m + i of mesh m
+            at = ti.static(blk * 2 * N * S * PairContact.size()) + ti.static(PairContact.size()) * k
+            fi = scratch[b, at + PairContact.FORCE]
+            if fi > 0.0:
+                func_accumulate_pair(wprof, wgrid, wpar, wacc, b, k // S >= N,
+                                     scratch[b, at + PairContact.ROLL] + offset, fi,
+                                     ti.abs(scratch[b, at + PairContact.SLIDE]), geo[G.R_SUN], geo[G.R_RING],
+                                     geo[G.R_PLANET], quarter, inv_v)
+
+    @ti.func
+    def pass_wear(N: ti.template(), S: ti.template(), b, scratch: ti.template(), wgrid: ti.template(),
+                  wpar: ti.template(), wacc: ti.template(), minfo: ti.template(), xi0: ti.template(), roll_speed,
+                  t_a, t_b):
+        """The closed-form pass sums (``wear.kernels.func_deposit_pair``) of the step [t_a, t_b]
+        [s]: each pair's contact moves from its nominal roll at t_a to that at t_b, with
+        load x |sliding speed| from the step's start (scratch block 0) to its end (block 1).
+        A pair that passes its pitch of the path within the step (the contact position
+        wraps) is slot i at the start and slot i + 1 at the end."""
+        nblk = ti.static(2 * N * S * PairContact.size())
+        for k in range(2 * N * S):  # pair slot k = S m + i of mesh m
+            m = k // S
+            i = k - S * m
+            mt = ti.select(m >= N, 1, 0)
+            pitch = minfo[mt, MI.PITCH]
+            inv_pitch = minfo[mt, MI.INV_PITCH]
+            pos_a = xi0[m] + roll_speed * t_a
+            pos_a = pos_a - ti.floor(pos_a * inv_pitch) * pitch
+            pos_b = xi0[m] + roll_speed * t_b
+            pos_b = pos_b - ti.floor(pos_b * inv_pitch) * pitch
+            rho_a = minfo[mt, MI.START] + pos_a + i * pitch
+            i_b = ti.select(pos_b < pos_a, i + 1, i)  # the same pair's slot at t_b
+            rho_b = minfo[mt, MI.START] + pos_b + i_b * pitch
+            at = ti.static(PairContact.size()) * k
+            g_a = scratch[b, at + PairContact.FORCE] * ti.abs(scratch[b, at + PairContact.SLIDE])
+            # its slot at the end of the step (its stage-3 instant, just before t_b)
+            k_e = k
+            if scratch[b, nblk + at + PairContact.ROLL] < scratch[b, at + PairContact.ROLL]:
+                k_e = k + 1
+            g_b = 0.0
+            if k_e < S * (m + 1):  # past the last slot: out of the path
+                e_at = nblk + ti.static(PairContact.size()) * k_e
+                g_b = scratch[b, e_at + PairContact.FORCE] * ti.abs(scratch[b, e_at + PairContact.SLIDE])
+            if g_a > 0.0 or g_b > 0.0:
+                func_deposit_pair(wgrid, wpar, wacc, b, m >= N, rho_a, rho_b, g_a, g_b)
 
     @ti.kernel
     def kernel_rk4(
         N: ti.template(),
         S: ti.template(),                      # pair slots per mesh (most pairs in contact at once)
-        wear: ti.template(),
+        wear: ti.template(),                   # WEAR_OFF, WEAR_HERTZ_ZONE or WEAR_PASS
         q_io: arr(2), v_io: arr(2),            # [B, ndof] state, updated in place
         par: arr(2),                           # [B, SampleParam]
         tab: arr(4),                           # [B, 2, n_tab, PairTable] pair stiffness (N/m), profile error (m)
         mcs: arr(2), rg: arr(1),               # [2N, CosSin] of psi -/+ alpha; [RowScalar]
         minv: arr(1), kb: arr(1), cb: arr(1), geo: arr(1),
         minfo: arr(2), xi0: arr(1), cpsi: arr(1), spsi: arr(1),
-        t0: real, dt: real, n_steps: ti.i32, record_from: ti.i32, w_mesh: real,
+        sched: arr(2),                         # [M + 1, Node]: step boundaries of one mesh period
+        t0: real, period: real, n_steps: ti.i32, record_from: ti.i32,
         n_workers: ti.i32,                     # parallel iterations (see DynamicsProblem.run)
-        wear_stride: ti.i32,                   # contact integrals on every wear_stride-th recorded step
         stats: arr(3),                         # [B, n_ch, Stat] (n_ch rows: layouts.channel_layout)
         harm: arr(4),                          # [B, 2, N_HARM, CosSin] DTE of planet 0 (sp, rp)
         energy: arr(2),                        # [B, Energy] work integrals (J)
         series: arr(3),                        # [B, n_series, n_ch]; n_series 0 or >= recorded steps
-        wprof: arr(3),                         # [B, 4, n_prof] flank wear (m), for worn radii
+        wprof: arr(3),                         # [B, 4, n_prof] flank deviation (m), for worn radii (wear 1)
         wgrid: arr(2),                         # [4, FlankGrid] wear grid of each flank
         wpar: arr(1),                          # [HertzConst] (wear.archard.hertz_constants, Stage.hertz)
-        wacc: arr(4),                          # [B, 4, n_prof, WearIntegral] wear integrals
-        scratch: arr(2),                       # [B, 2N S PairContact] pair contacts of one instant (wear)
+        wacc: arr(4),                          # [B, 4, n_prof, WearIntegral or PassIntegral] wear integrals
+        scratch: arr(2),                       # [B, 2 x 2N S PairContact] pair contacts of a step's two ends (wear)
         todo: ti.types.ndarray(dtype=ti.i32, ndim=1),  # the samples to integrate (the others are left as they are)
     ):
         ndof = ti.static(3 * (N + 3))
+        M = sched.shape[0] - 1
         n_todo = todo.shape[0]
         # iteration w integrates samples todo[w n / W : (w + 1) n / W]: the work is spread
         # evenly over the W iterations whatever block size Taichi's CPU scheduler gives a
@@ -389,14 +446,21 @@ def integrator(real_name: str = "f64"):
                 vnom[5] = -geo_l[G.R_RING] * w_c
                 for n in ti.static(range(N)):
                     vnom[9 + 3 * n + 2] = -geo_l[G.R_SUN] * (w_s - w_c)
-                rho0, k0, e0 = contacts(N, S, b, t0, roll_speed, minfo_l, xi0_l, tab)
                 for step in range(n_steps):
-                    t = t0 + step * dt
+                    p_ = step // M
+                    j_ = step - p_ * M
+                    # the step's ends: the same expression for the end of one step and the start of the next
+                    t_a = t0 + (p_ + sched[j_, Node.PHASE]) * period
+                    t_b = t0 + (p_ + sched[j_ + 1, Node.PHASE]) * period
+                    dt = t_b - t_a
+                    recorded = step >= record_from
                     kq = ti.Vector.zero(real, ndof)
                     kv = ti.Vector.zero(real, ndof)
                     sq = ti.Vector.zero(real, ndof)
                     sv = ti.Vector.zero(real, ndof)
-                    rho, kk, ee = rho0, k0, e0
+                    rho = ti.Matrix.zero(real, 2 * N, S)
+                    kk = ti.Matrix.zero(real, 2 * N, S)
+                    ee = ti.Matrix.zero(real, 2 * N, S)
                     for stage in range(RK4.stages):  # a dynamic loop: one copy of the RHS, not four
                         c = 0.0
                         weight = 0.0
@@ -404,32 +468,44 @@ def integrator(real_name: str = "f64"):
                             if stage == i:
                                 c = RK4.c[i]
                                 weight = RK4.b_numerator[i]
-                        # the contacts depend on time only: a stage at a new time needs new ones
-                        for i in ti.static(range(1, RK4.stages)):
-                            if ti.static(RK4.c[i] != RK4.c[i - 1]):
+                        # the contacts depend on time only: a stage at a new time needs new ones,
+                        # taken just inside the step at its ends (RK4.inset) so that a contact event
+                        # on a step boundary is seen from the step's own side
+                        for i in ti.static(range(RK4.stages)):
+                            if ti.static(i == 0 or RK4.c[i] != RK4.c[i - 1]):
                                 if stage == i:
-                                    if ti.static(RK4.c[i] == 1.0):
-                                        # the end of this step is the start of the next: the same expression of t
-                                        rho, kk, ee = contacts(N, S, b, t0 + (step + 1) * dt, roll_speed, minfo_l,
-                                                               xi0_l, tab)
-                                        rho0, k0, e0 = rho, kk, ee
-                                    else:
-                                        rho, kk, ee = contacts(N, S, b, t + RK4.c[i] * dt, roll_speed, minfo_l,
-                                                               xi0_l, tab)
+                                    rho, kk, ee = contacts(N, S, b, t_a + RK4.inset_c[i] * dt, roll_speed, minfo_l,
+                                                           xi0_l, tab)
                         qs = q + (c * dt) * kq
                         vs = v + (c * dt) * kv
-                        a, diag = rhs(N, S, wear, qs, vs, rho, kk, ee, pl, mcs_l, pcs_l, rg_l, minv_l, kb_l,
+                        a, diag = rhs(N, S, wear > 0, qs, vs, rho, kk, ee, pl, mcs_l, pcs_l, rg_l, minv_l, kb_l,
                                       cb_l, geo_l, vnom)
                         kq = vs
                         kv = a
                         sq += weight * kq
                         sv += weight * kv
-                        if stage == 0 and step >= record_from:
-                            rec = record_values(N, S, wear, q, v, diag, pl, w_s, w_c, geo_l, kb_l, cb_l, pcs_l)
-                            ph = w_mesh * (t - t0 - record_from * dt)
-                            record(N, S, wear, b, step - record_from, rec, ti.cos(ph), ti.sin(ph), dt, stats,
-                                   harm, energy, series, scratch, wprof, wgrid, wpar, wacc, geo_l, roll_speed,
-                                   wear_stride)
+                        if recorded and (stage == 0 or stage == RK4.stages - 1):
+                            rec = record_values(N, S, wear > 0, qs, vs, diag, pl, w_s, w_c, geo_l, kb_l, cb_l,
+                                                pcs_l)
+                            r = step - record_from
+                            if stage == 0:
+                                record(N, S, wear, b, r, rec, sched[j_, Node.COS], sched[j_, Node.SIN], 0.5 * dt,
+                                       True, stats, harm, energy, series)
+                                if ti.static(wear > 0):
+                                    keep_contacts(N, S, b, rec, scratch, 0)
+                                if ti.static(wear == WEAR_HERTZ_ZONE):
+                                    hertz_zone_wear(N, S, b, scratch, 0, wprof, wgrid, wpar, wacc, geo_l, roll_speed,
+                                                    dt)
+                            else:
+                                record(N, S, wear, b, r, rec, sched[j_ + 1, Node.COS], sched[j_ + 1, Node.SIN],
+                                       0.5 * dt, False, stats, harm, energy, series)
+                                if ti.static(wear > 0):
+                                    keep_contacts(N, S, b, rec, scratch, 1)
+                                if ti.static(wear == WEAR_HERTZ_ZONE):
+                                    hertz_zone_wear(N, S, b, scratch, 1, wprof, wgrid, wpar, wacc, geo_l, roll_speed,
+                                                    dt)
+                                if ti.static(wear == WEAR_PASS):
+                                    pass_wear(N, S, b, scratch, wgrid, wpar, wacc, minfo, xi0, roll_speed, t_a, t_b)
                     q += (dt / RK4.b_denominator) * sq
                     v += (dt / RK4.b_denominator) * sv
                 for j in ti.static(range(ndof)):

@@ -66,16 +66,15 @@ class NumpyDynamics:
         Q += fr.sum(-1) @ self.G0f + (fr * rho[None]).sum(-1) @ self.G1f - F @ self.Jf
         return Q * self.minv
 
-    def step(self, q, v, t, dt, t_next=None):
+    def step(self, q, v, t, t_next):
         """One step of the tableau :data:`~taichi_wear.dynamics.rk4.RK4` (classical RK4) of the
-        second-order system from t to ``t_next`` (default t + dt); the kernel ends step n at
-        t0 + (n + 1) dt, the same expression as the start of step n + 1, so that both
-        evaluate the stiffness at the same instant."""
-        t_next = t + dt if t_next is None else t_next
+        second-order system from t to ``t_next`` [s], the contacts taken at the stage times
+        ``RK4.inset_c`` (just inside the step at its ends) as the kernel takes them."""
+        dt = t_next - t
         kq, kv = np.zeros_like(q), np.zeros_like(v)
         sq, sv = np.zeros_like(q), np.zeros_like(v)
-        for c, w in zip(RK4.c, RK4.b_numerator):
+        for c, ci, w in zip(RK4.c, RK4.inset_c, RK4.b_numerator):
             qs, vs = q + (c * dt) * kq, v + (c * dt) * kv
-            kq, kv = vs, self.rhs(qs, vs, t_next if c == 1.0 else t + c * dt)
+            kq, kv = vs, self.rhs(qs, vs, t + ci * dt)
             sq, sv = sq + w * kq, sv + w * kv
         return q + (dt / RK4.b_denominator) * sq, v + (dt / RK4.b_denominator) * sv

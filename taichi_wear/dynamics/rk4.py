@@ -20,10 +20,20 @@ class ExplicitTableau:
     b_numerator: tuple  # weights b_i = b_numerator_i / b_denominator
     b_denominator: float
     order: int
+    # how far inside the step the first and last stage times are taken, as a fraction of the step:
+    # a contact event on a step boundary is then seen from the step's own side (the stiffness
+    # jumps there; evaluated exactly on the boundary, both steps would see the same side of it)
+    inset: float = 1e-6
 
     @property
     def stages(self) -> int:
         return len(self.c)
+
+    @property
+    def inset_c(self) -> tuple:
+        """The stage times at which the time-dependent coefficients are taken: ``c``, with
+        0 and 1 moved ``inset`` inside the step."""
+        return tuple(self.inset if c == 0.0 else 1.0 - self.inset if c == 1.0 else c for c in self.c)
 
     @property
     def b(self) -> tuple:

@@ -11,6 +11,7 @@ import numpy as np
 from ..errors import SpecError
 from ..geometry import N_FLANKS
 from ..layouts import CosSin, Energy, GeoScalar, MeshInfo, PairTable, SampleParam, Stat
+from ..choices import WEAR_INTEGRATIONS
 from ..stage import SampleInputs, Stage
 from .model import PlanetaryModel, build_model
 
@@ -206,6 +207,7 @@ class DynamicsResult:
     dt_s: float
     mesh_frequency_Hz: np.ndarray
     series: np.ndarray | None = None  # [B, n_rec, n_ch]
+    series_time_s: np.ndarray | None = None  # [n_rec] the series' instants (step starts)
     extras: dict = field(default_factory=dict)
 
     def column(self, name: str, stat: str = "mean") -> np.ndarray:
@@ -281,26 +283,44 @@ class DynamicsProblem:
             return np.stack([np.linalg.lstsq(K[b], f[b], rcond=None)[0] for b in range(self.batch)])
         return np.linalg.solve(K, f[..., None])[..., 0]
 
+    def schedule(self, steps_per_period: int, events: bool = True) -> np.ndarray:
+        """[M' + 1, Node] step boundaries of the mesh periods of the next run (starting at
+        ``self.t``): ``steps_per_period`` uniform steps with every contact event of every mesh on
+        a boundary (``dynamics.schedule``); ``events`` False: uniform steps only."""
+        from .schedule import event_phases, step_schedule
+
+        if not events or not self.stage.involute:
+            return step_schedule(steps_per_period)
+        speed = float(self.inputs.input_speed_rpm[0]) * 2 * np.pi / 60
+        roll_speed = self.model.radius_sun_m * speed * (1 - 1 / self.model.gear_ratio)
+        return step_schedule(steps_per_period, event_phases(self.tables.info, self.xi0, self.tables.pitch_roll_m,
+                                                             roll_speed, self.t))
+
     def run(self, n_periods: int, record_periods: int | None = None,
             steps_per_period: int = DEFAULT_STEPS_PER_PERIOD, series: bool = False,
             deviation_m: np.ndarray | None = None, samples: np.ndarray | None = None,
-            wear_samples_per_period: int | None = None) -> DynamicsResult:
+            wear_integration: str = "hertz_zone", events: bool = True) -> DynamicsResult:
         """Integrate ``n_periods`` mesh periods, recording the last ``record_periods`` (0:
         integrate only, every statistic NaN).
+
+        Each mesh period has ``steps_per_period`` steps with a boundary at every contact event
+        (``schedule``; ``events`` False: uniform steps); the statistics are time averages over
+        the recorded periods (trapezoid rule over each step).
 
         ``samples`` (indices or a boolean mask) integrates only those samples; the others
         keep their state and get NaN statistics (finished samples of a wear campaign; the
         batch clock ``t`` advances for all).
 
-        With ``deviation_m`` [B, 4, n_prof] (the current flank deviation, relief plus wear, for
-        the worn radii of curvature) the contact-pressure and sliding integrals of every flank point over the
-        recorded periods are returned in ``extras["wear_integrals"]`` [B, 4, n_prof, WearIntegral]
-        (``wear.kernels.func_accumulate_flank``), sampled ``wear_samples_per_period`` times per
-        mesh period (a divisor of ``steps_per_period``; None: every step).
+        With ``deviation_m`` [B, 4, n_prof] (the current flank deviation, relief plus wear) the
+        wear integrals of every flank point over the recorded periods are returned in
+        ``extras["wear_integrals"]``: with ``wear_integration`` "pass" the closed-form pass sums
+        [B, 4, n_prof, PassIntegral] (``wear.kernels.func_deposit_flank``), with "hertz_zone"
+        the exact Hertz-zone integrals on the worn radii [B, 4, n_prof, WearIntegral]
+        (``wear.kernels.func_accumulate_flank``; exact with uniform steps).
         """
         from ..backend import cpu_threads
-        from ..layouts import FlankGrid, HertzConst, PairContact, WearIntegral
-        from .kernels import N_HARM, channel_names, integrator, n_channels
+        from ..layouts import FlankGrid, HertzConst, Node, PairContact, PassIntegral, WearIntegral
+        from .kernels import N_HARM, WEAR_OFF, WEAR_VARIANT, channel_names, integrator, n_channels
 
         m = self.model
         N = m.n_planets
@@ -308,14 +328,14 @@ class DynamicsProblem:
         f_mesh = float(self.mesh_frequency_Hz[0])  # not a batch mean: results must not depend on the batch
         if not np.allclose(self.mesh_frequency_Hz, f_mesh, rtol=1e-12):
             raise ValueError("input_speed_rpm must be equal across a batch (one time step)")
-        dt = 1.0 / f_mesh / steps_per_period
-        n_steps = n_periods * steps_per_period
-        record_from = (n_periods - record_periods) * steps_per_period
+        if wear_integration not in WEAR_INTEGRATIONS:
+            raise ValueError(f"wear_integration = {wear_integration!r}: must be one of {', '.join(WEAR_INTEGRATIONS)}")
+        period = 1.0 / f_mesh
+        sched = self.schedule(steps_per_period, events)
+        M = len(sched) - 1
+        n_steps = n_periods * M
+        record_from = (n_periods - record_periods) * M
         n_rec = n_steps - record_from
-        per = steps_per_period if wear_samples_per_period is None else wear_samples_per_period
-        if per < 1 or steps_per_period % per:
-            raise ValueError(f"wear_samples_per_period = {per}: must divide steps_per_period = {steps_per_period}")
-        wear_stride = steps_per_period // per
         B, nch, dt_ = self.batch, n_channels(N), self.dtype
         stats = np.zeros((B, nch, Stat.size()), dt_)
         harm = np.zeros((B, 2, N_HARM, CosSin.size()), dt_)
@@ -323,35 +343,39 @@ class DynamicsProblem:
         ser = np.zeros((B, n_rec if series else 0, nch), dt_)
         q = np.ascontiguousarray(self.q, dt_)
         v = np.ascontiguousarray(self.v, dt_)
-        with_wear = deviation_m is not None
-        if with_wear:
+        mode = WEAR_OFF if deviation_m is None else WEAR_VARIANT[wear_integration]
+        if mode:
             wprof = np.ascontiguousarray(deviation_m, dt_)
             wgrid = self.stage.flank_grid(wprof.shape[2])
             wpar = self.stage.hertz
-            wacc = np.zeros(wprof.shape + (WearIntegral.size(),), dt_)
+            cols = PassIntegral.size() if wear_integration == "pass" else WearIntegral.size()
+            wacc = np.zeros(wprof.shape + (cols,), dt_)
         else:  # placeholders of the right rank: the kernel variant without wear never reads them
             wprof, wgrid = np.zeros((B, 4, 2), dt_), np.ones((4, FlankGrid.size()), dt_)
-            wpar, wacc = np.zeros(HertzConst.size(), dt_), np.zeros((B, 4, 2, WearIntegral.size()), dt_)
+            wpar, wacc = np.zeros(HertzConst.size(), dt_), np.zeros((B, 4, 2, 1), dt_)
         c = lambda a: np.ascontiguousarray(a, dt_)  # noqa: E731
         slots = int(self.tables.info[:, MeshInfo.SLOTS].max())
         # CPU: 512 iterations per thread (Taichi's smallest CPU block), samples spread evenly
         # over them; GPU: one thread per sample
         todo = np.arange(B, dtype=np.int32) if samples is None else np.arange(B, dtype=np.int32)[samples]
         n_workers = 512 * cpu_threads() if self.arch == "cpu" else max(len(todo), 1)
-        scratch = np.zeros((B, 2 * N * slots * PairContact.size() if with_wear else 1), dt_)
+        scratch = np.zeros((B, 2 * 2 * N * slots * PairContact.size() if mode else 1), dt_)
         integrator(self.precision)(
-            N=N, S=slots, wear=with_wear, q_io=q, v_io=v, par=c(self.par),
+            N=N, S=slots, wear=mode, q_io=q, v_io=v, par=c(self.par),
             tab=c(PairTable.pack(stiffness=self.tables.k_N_per_m, error=self.tables.e_m)),
             mcs=c(self._row_cs), rg=c(self._row_scalars), minv=c(1.0 / m.mass_kg), kb=c(m.bearing_k.ravel()),
             cb=c(m.bearing_c.ravel()), geo=c(self.geo), minfo=c(self.tables.info), xi0=c(self.xi0),
-            cpsi=c(np.cos(m.psi_rad)), spsi=c(np.sin(m.psi_rad)),
-            t0=self.t, dt=dt, n_steps=n_steps, record_from=record_from, w_mesh=2 * np.pi * f_mesh,
-            n_workers=n_workers, wear_stride=wear_stride, stats=stats, harm=harm, energy=energy, series=ser,
+            cpsi=c(np.cos(m.psi_rad)), spsi=c(np.sin(m.psi_rad)), sched=c(sched),
+            t0=self.t, period=period, n_steps=n_steps, record_from=record_from,
+            n_workers=n_workers, stats=stats, harm=harm, energy=energy, series=ser,
             wprof=c(wprof), wgrid=c(wgrid), wpar=c(wpar), wacc=wacc, scratch=scratch,
             todo=np.ascontiguousarray(todo))
+        t_start = self.t
         self.q, self.v = q.astype(float), v.astype(float)
-        self.t += n_steps * dt
+        self.t = self.t + n_periods * period
         s = stats.astype(float)
+        harm = harm.astype(float)
+        energy = energy.astype(float)
         if samples is not None:  # no statistics for samples left out
             skipped = np.ones(B, dtype=bool)
             skipped[todo] = False
@@ -359,15 +383,17 @@ class DynamicsProblem:
             harm[skipped] = np.nan
             energy[skipped] = np.nan
             ser[skipped] = np.nan
-        n_avg = n_rec if n_rec > 0 else np.nan  # nothing recorded: NaN statistics
-        mean = s[..., Stat.SUM] / n_avg
-        var = np.maximum(s[..., Stat.SUM_SQ] / n_avg - mean**2, 0.0)
-        T = n_avg * dt
-        power = {e.name.lower(): energy[:, e].astype(float) / T for e in Energy}
+        T = record_periods * period if n_rec > 0 else np.nan  # nothing recorded: NaN statistics
+        dev = s[..., Stat.SUM] / T  # time average about the shift
+        mean = s[..., Stat.SHIFT] + dev
+        var = np.maximum(s[..., Stat.SUM_SQ] / T - dev**2, 0.0)
+        power = {e.name.lower(): energy[:, e] / T for e in Energy}
+        rec_phase = (np.arange(n_rec) // M) + sched[np.arange(n_rec) % M, Node.PHASE]
         return DynamicsResult(
             channels=channel_names(N), mean=mean, std=np.sqrt(var), min=s[..., Stat.MIN], max=s[..., Stat.MAX],
-            rms=np.sqrt(s[..., Stat.SUM_SQ] / n_avg),
-            dte_harmonics_m=2.0 / n_avg * np.hypot(harm[..., CosSin.COS], harm[..., CosSin.SIN]).astype(float),
-            power_W=power, q_m=self.q, v_m_per_s=self.v, t_end_s=self.t, dt_s=dt,
+            rms=np.sqrt(var + mean**2),
+            dte_harmonics_m=2.0 / T * np.hypot(harm[..., CosSin.COS], harm[..., CosSin.SIN]),
+            power_W=power, q_m=self.q, v_m_per_s=self.v, t_end_s=self.t, dt_s=period / M,
             mesh_frequency_Hz=self.mesh_frequency_Hz, series=ser.astype(float) if series else None,
-            extras={"wear_integrals": wacc.astype(float)} if with_wear else {})
+            series_time_s=(t_start + (record_from // M + rec_phase) * period) if series else None,
+            extras={"wear_integrals": wacc.astype(float)} if mode else {})

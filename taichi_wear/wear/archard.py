@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..choices import WEAR_MODELS
-from ..layouts import HertzConst, WearIntegral
+from ..layouts import HertzConst, PassIntegral, WearIntegral
 
 # Paper Table 3: wear coefficients [m^2/N] of the reciprocating tests (Sec. 3.1): 30 N at
 # 2, 3, 4, 5 Hz, then 3 Hz at 10, 30, 50, 70 N (3 Hz at 30 N appears in both series).
@@ -90,11 +90,30 @@ def engagements_per_sun_revolution(z_sun: int, z_planet: int, z_ring: int, n_pla
 LINEAR_IN_K = WEAR_MODELS
 
 
-def wear_per_pass(integrals: np.ndarray, passes: float, model: str) -> np.ndarray:
-    """Wear depth per engagement divided by k [Pa m], [B, 4, n_prof], from the contact
-    integrals of the recorded periods ([..., WearIntegral], ``wear.kernels``) over
-    ``passes`` engagements of every flank point.
+def pass_factor_per_N(flank_roll_m: np.ndarray, base_radii_m, face_width_m: float, roll_speed_m_per_s) -> np.ndarray:
+    """[B or 1, 4, n_prof] r_b / (rho B V) [s/m^2]: the
+    depth per pass over k of a unit load x |sliding speed| at roll rho [m] of each flank
+    (docs/model.md section 5): mean Hertz pressure F / (2 a B) times the sliding distance
+    2 a |v_s| r_b / (rho V) of a point crossed at the contact speed V rho / r_b (Eq. 18), the
+    half-width a cancelling.  ``base_radii_m`` [4] of the flanks' gears, V [B] or scalar [m/s]."""
+    r_b = np.asarray(base_radii_m, dtype=float)[:, None]
+    V = np.reshape(np.asarray(roll_speed_m_per_s, dtype=float), (-1, 1, 1))
+    return (r_b / (flank_roll_m * face_width_m))[None] / V
 
+
+# the classic law's peak pressure is 4 / pi the improved law's mean pressure (Eq. 18: p0 = 2 F / (pi a B))
+PASS_MODEL_SCALE = {"improved": 1.0, "integral": 1.0, "classic": 4.0 / np.pi}
+
+
+def wear_per_pass(integrals: np.ndarray, passes: float, model: str, pass_factor: np.ndarray | None = None) -> np.ndarray:
+    """Wear depth per engagement divided by k [Pa m], [B, 4, n_prof], from the contact
+    integrals of the recorded periods over ``passes`` engagements of every flank point.
+
+    With ``pass_factor`` (:func:`pass_factor_per_N`) the integrals are the closed-form pass
+    sums [..., PassIntegral] and the depth per pass is their mean times the factor, times
+    4 / pi for the classic law: under a load constant over one crossing the three laws
+    reduce to this (improved = integral).  Without it they are the exact Hertz-zone integrals
+    [..., WearIntegral] (``wear.kernels.func_accumulate_flank``):
     improved: mean pressure over the pass x sliding distance (paper Eq. 17, Fig. 4);
     classic: peak pressure x sliding distance; integral: int p |v_slide| dt per pass.
     Under a constant load improved = integral (tested).
@@ -102,6 +121,8 @@ def wear_per_pass(integrals: np.ndarray, passes: float, model: str) -> np.ndarra
     if model not in WEAR_MODELS:
         raise ValueError(f"wear_model = {model!r}: must be one of {', '.join(WEAR_MODELS)}")
     W = integrals
+    if pass_factor is not None:
+        return PASS_MODEL_SCALE[model] * W[..., PassIntegral.LOAD_SLIDE] / passes * pass_factor
     slide = W[..., WearIntegral.SLIDE_DT] / passes
     if model == "integral":
         return W[..., WearIntegral.P_SLIDE_DT] / passes
