@@ -161,7 +161,9 @@ class PassIntegral(Layout):
     """Closed-form pass sums of every flank point over the recorded periods, [B, 4, n_prof,
     size] (``wear.kernels.func_deposit_flank``)."""
 
-    LOAD_SLIDE = 0  # sum over passes of pair load x |sliding speed| as the contact centre crosses the point [N m/s]
+    LOAD = 0        # sum over passes of the pair load as the contact centre crosses the point [N]
+    SLIDE = 1       # sum over passes of |sliding speed| there [m/s]
+    LOAD_SLIDE = 2  # sum over passes of load x |sliding speed| [N m/s]
 
 
 class ContactSample(Layout):

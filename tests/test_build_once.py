@@ -43,7 +43,7 @@ def test_the_geometry_is_built_once_per_run(monkeypatch, tmp_path):
     monkeypatch.setattr(PlanetaryGeometry, "from_gearset",
                         classmethod(lambda cls, gs: calls.append(1) or real(cls, gs)))
     r = runner.invoke(app, ["simulate", "--cycles", "2000", "--n-profile", "21", "--steps", "256",
-                            "--wear-samples", "64", "--first-settle", "2", "--json"])
+                            "--first-settle", "2", "--json"])
     assert r.exit_code == 0, r.output
     assert len(calls) == 1
     from taichi_wear.campaign.run import run_shard, resolved

@@ -21,15 +21,16 @@ import numpy as np
 
 from ..choices import STAGE_UPDATES, WEAR_INTEGRATIONS, WEAR_MODELS
 from ..geometry import FLANK_NAMES, N_FLANKS, PlanetaryGeometry
+from ..layouts import HertzConst
 from ..stage import SampleInputs, Stage
 from ..stiffness.load_sharing import solve_deflection
-from ..wear.archard import pass_factor_per_N, wear_per_pass
+from ..wear.archard import flank_half_width_roll_m, pass_factor_per_N, wear_per_pass, zone_wear_per_pass
 
 
 # RK4 steps per mesh period of the coupled loop (the dynamics alone: simulate.DEFAULT_STEPS_PER_PERIOD):
-# pair entry and exit are jumps inside a step, so RK4 is first order there and the life needs
-# 1024 steps to stay within 0.1 % of 2048 (docs/model.md section 10)
-COUPLED_STEPS_PER_PERIOD = 1024
+# with every contact event on a step boundary (dynamics/schedule.py) 1024 steps move life by < 0.04 %
+# against 512 at every friction of the study (docs/model.md section 10)
+COUPLED_STEPS_PER_PERIOD = 512
 
 
 def stage_rate(rate, prev_rate, dN, dN_prev):
@@ -59,11 +60,11 @@ class WearSettings:
     # life or k N = Lambda_max, past the cycle limit (which its stages then land on); None: stop at the limit
     k_free_horizon_m2_per_N: float | None = None
     wear_limit_m: float | None = None  # stop a sample when any flank point reaches it
-    # Resolution: chosen by the convergence study (`taichi-wear converge`, docs/model.md
-    # section 10): within 0.1 % in life and 1 % in the final profiles of a reference with
-    # 2x the points, 2x the steps and a quarter of the stage on the 16 study samples.
+    # Resolution: chosen by the convergence study (docs/model.md section 10): within 0.2 % in life
+    # and 1 % in the final profiles of a reference with 4x the points, 4x the steps and a quarter
+    # of the stage at friction 0.05 ... 0.30.
     max_increment_m: float = 1e-6     # largest wear increment of any flank point per stage
-    n_profile: int = 321              # grid points per flank (spacing 30 um, under the Hertz half-width)
+    n_profile: int = 641              # grid points per flank (spacing 15 um, a tenth of the Hertz half-width)
     first_settle_periods: int = 10    # from static equilibrium (the load-shaft mode decays in ~2 periods)
     settle_periods: int = 2           # after each profile update (warm start)
     record_periods: int = 1           # whole mesh periods recorded per stage (every slot sweeps the path once)
@@ -153,7 +154,7 @@ class _OperatingGroup:
                                   input_speed_rpm=np.full(B * self.nj, duty.speed_rpm[bins[0]]))
             self.weights = np.array([duty.cycle_fraction[j] for j in bins])
         self.force = stage.planet_load_N_per_Nm * self.inputs.input_torque_Nm
-        self.pass_factor = None  # of the closed-form pass sums at the group's speed (run_coupled)
+        self.pass_factor = self.half_width = None  # of the pass sums at the group's speed and loads (run_coupled)
         self.prob = self.q_ref = self.res = self.tables = None
 
     def rows(self, per_sample: np.ndarray) -> np.ndarray:
@@ -208,10 +209,12 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
     relief = None
     if stage.has_relief:
         relief = inputs.relief_scale[:, None, None] * stage.relief_m(st.n_profile)[None]
-    for g in groups:  # the contact speed V = r_bs (w_s - w_c) along every line of action
+    grid, radii = stage.flank_grid(st.n_profile), [t.base_radius_m for t in (geo.sun, geo.planet, geo.planet, geo.ring)]
+    for g in groups:  # the contact speed V = r_bs (w_s - w_c) along every line of action, the nominal pair loads
         roll_speed = geo.sun.base_radius_m * g.inputs.input_speed_rpm * np.pi / 30 * (1 - 1 / geo.gear_ratio)
-        g.pass_factor = pass_factor_per_N(stage.flank_roll_m(st.n_profile), [
-            t.base_radius_m for t in (geo.sun, geo.planet, geo.planet, geo.ring)], geo.face_width_m, roll_speed)
+        g.pass_factor = pass_factor_per_N(stage.flank_roll_m(st.n_profile), radii, geo.face_width_m, roll_speed)
+        g.half_width = flank_half_width_roll_m(stage.flank_roll_m(st.n_profile), radii, geo.sp.line_of_action_m,
+                                               geo.rp.line_of_action_m, stage.hertz[HertzConst.HALF_WIDTH_SQ], g.force)
     hist = WearHistory(geometry=geo, flank_roll_m=stage.flank_roll_m(st.n_profile),
                        n_bins=n_bins, duty=duty, relief_m=relief)
     wear = np.zeros((B, N_FLANKS, st.n_profile))
@@ -276,8 +279,12 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
                 g.prob.q[reset] = g.prob.static_state()[reset]
                 g.prob.v[reset] = 0.0
             # m per unit lam (k x this is m per cycle) at the group's operating points (Eqs. 17, 19)
-            r = wear_per_pass(g.res.extras["wear_integrals"], passes, st.wear_model,
-                              g.pass_factor if st.wear_integration == "pass" else None) * g.rows(n_rate)[:, :, None]
+            if st.wear_integration == "pass":
+                r = zone_wear_per_pass(g.res.extras["wear_integrals"], passes, st.wear_model, grid, g.half_width,
+                                       g.pass_factor)
+            else:
+                r = wear_per_pass(g.res.extras["wear_integrals"], passes, st.wear_model)
+            r = r * g.rows(n_rate)[:, :, None]
             if g.weights is None:
                 rate = r
             else:  # Sec. 6 with a duty cycle: the cycle-weighted sum of the bins' rates

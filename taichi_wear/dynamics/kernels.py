@@ -70,6 +70,7 @@ ROT = (2, 5)
 def integrator(real_name: str = "f64"):
     """The RK4 kernel for float type ``real_name`` ('f64' or 'f32')."""
     real = ti.f64 if real_name == "f64" else ti.f32
+    stage_c = RK4.inset_c if real_name == "f64" else RK4.stage_times(RK4.inset_f32)  # contacts' stage times
     arr = lambda nd: ti.types.ndarray(dtype=real, ndim=nd)  # noqa: E731
 
     @ti.func
@@ -333,24 +334,46 @@ def integrator(real_name: str = "f64"):
                 scratch[b, at * 2 * N * nc + k] = rec[R.contacts.rows[k]]
 
     @ti.func
-    def hertz_zone_wear(N: ti.template(), S: ti.template(), b, scratch: ti.template(), blk: ti.template(),
-                        wprof: ti.template(), wgrid: ti.template(), wpar: ti.template(), wacc: ti.template(), geo,
-                        roll_speed, dt):
-        """The exact Hertz-zone integrals (``wear.kernels.func_accumulate_pair``) of one half
-        of a step: its first half with the contacts of its start (scratch block ``blk`` 0),
-        its second half with those of its end (block 1), so that the steps' halves tile the
-        time axis exactly whatever their lengths."""
+    def step_pair(N: ti.template(), S: ti.template(), b, k, scratch: ti.template()):
+        """The pair in slot k at the start of a step, at its end: its load [N] and |sliding
+        speed| [m/s] at the start (scratch block 0) and at the end (block 1, in slot k + 1 if its
+        contact position wrapped within the step: it passed one base pitch of the path; past
+        the last slot of its mesh, out of the path: no load)."""
+        nblk = ti.static(2 * N * S * PairContact.size())
+        at = ti.static(PairContact.size()) * k
+        f_a = scratch[b, at + PairContact.FORCE]
+        s_a = ti.abs(scratch[b, at + PairContact.SLIDE])
+        k_e = k
+        if scratch[b, nblk + at + PairContact.ROLL] < scratch[b, at + PairContact.ROLL]:
+            k_e = k + 1
+        f_b = 0.0
+        s_b = s_a
+        if k_e < S * (k // S + 1):
+            e_at = nblk + ti.static(PairContact.size()) * k_e
+            f_b = scratch[b, e_at + PairContact.FORCE]
+            s_b = ti.abs(scratch[b, e_at + PairContact.SLIDE])
+        return f_a, s_a, f_b, s_b
+
+    @ti.func
+    def hertz_zone_wear(N: ti.template(), S: ti.template(), b, scratch: ti.template(), wprof: ti.template(),
+                        wgrid: ti.template(), wpar: ti.template(), wacc: ti.template(), geo, roll_speed, dt):
+        """The exact Hertz-zone integrals (``wear.kernels.func_accumulate_pair``) of one step:
+        every pair's contact centred at its roll at mid-step, sweeping the step's length, with
+        the mean of its load and sliding speed at the step's two ends (``step_pair``): the
+        midpoint rule in time, second order, and steps that tile the time axis exactly
+        whatever their lengths."""
         quarter = 0.25 * roll_speed * dt  # the centre's travel over a quarter of the step
-        offset = ti.static(1.0 if blk == 0 else -1.0) * quarter  # the half's midpoint, from the instant
         inv_v = 1.0 / roll_speed
         for k in range(2 * N * S):  # pair slot k = S m + i of mesh m
-            at = ti.static(blk * 2 * N * S * PairContact.size()) + ti.static(PairContact.size()) * k
-            fi = scratch[b, at + PairContact.FORCE]
-            if fi > 0.0:
+            f_a, s_a, f_b, s_b = step_pair(N, S, b, k, scratch)
+            at = ti.static(PairContact.size()) * k
+            if f_a > 0.0:  # the first half with the start's contact
+                func_accumulate_pair(wprof, wgrid, wpar, wacc, b, k // S >= N, scratch[b, at + PairContact.ROLL] + quarter,
+                                     f_a, s_a, geo[G.R_SUN], geo[G.R_RING], geo[G.R_PLANET], quarter, inv_v)
+            if f_b > 0.0:  # the second half with the end's
                 func_accumulate_pair(wprof, wgrid, wpar, wacc, b, k // S >= N,
-                                     scratch[b, at + PairContact.ROLL] + offset, fi,
-                                     ti.abs(scratch[b, at + PairContact.SLIDE]), geo[G.R_SUN], geo[G.R_RING],
-                                     geo[G.R_PLANET], quarter, inv_v)
+                                     scratch[b, at + PairContact.ROLL] + 3.0 * quarter, f_b, s_b, geo[G.R_SUN],
+                                     geo[G.R_RING], geo[G.R_PLANET], quarter, inv_v)
 
     @ti.func
     def pass_wear(N: ti.template(), S: ti.template(), b, scratch: ti.template(), wgrid: ti.template(),
@@ -361,7 +384,6 @@ def integrator(real_name: str = "f64"):
         load x |sliding speed| from the step's start (scratch block 0) to its end (block 1).
         A pair that passes its pitch of the path within the step (the contact position
         wraps) is slot i at the start and slot i + 1 at the end."""
-        nblk = ti.static(2 * N * S * PairContact.size())
         for k in range(2 * N * S):  # pair slot k = S m + i of mesh m
             m = k // S
             i = k - S * m
@@ -375,18 +397,9 @@ def integrator(real_name: str = "f64"):
             rho_a = minfo[mt, MI.START] + pos_a + i * pitch
             i_b = ti.select(pos_b < pos_a, i + 1, i)  # the same pair's slot at t_b
             rho_b = minfo[mt, MI.START] + pos_b + i_b * pitch
-            at = ti.static(PairContact.size()) * k
-            g_a = scratch[b, at + PairContact.FORCE] * ti.abs(scratch[b, at + PairContact.SLIDE])
-            # its slot at the end of the step (its stage-3 instant, just before t_b)
-            k_e = k
-            if scratch[b, nblk + at + PairContact.ROLL] < scratch[b, at + PairContact.ROLL]:
-                k_e = k + 1
-            g_b = 0.0
-            if k_e < S * (m + 1):  # past the last slot: out of the path
-                e_at = nblk + ti.static(PairContact.size()) * k_e
-                g_b = scratch[b, e_at + PairContact.FORCE] * ti.abs(scratch[b, e_at + PairContact.SLIDE])
-            if g_a > 0.0 or g_b > 0.0:
-                func_deposit_pair(wgrid, wpar, wacc, b, m >= N, rho_a, rho_b, g_a, g_b)
+            f_a, s_a, f_b, s_b = step_pair(N, S, b, k, scratch)
+            if f_a > 0.0 or f_b > 0.0:
+                func_deposit_pair(wgrid, wpar, wacc, b, m >= N, rho_a, rho_b, f_a, f_b, s_a, s_b)
 
     @ti.kernel
     def kernel_rk4(
@@ -474,7 +487,7 @@ def integrator(real_name: str = "f64"):
                         for i in ti.static(range(RK4.stages)):
                             if ti.static(i == 0 or RK4.c[i] != RK4.c[i - 1]):
                                 if stage == i:
-                                    rho, kk, ee = contacts(N, S, b, t_a + RK4.inset_c[i] * dt, roll_speed, minfo_l,
+                                    rho, kk, ee = contacts(N, S, b, t_a + stage_c[i] * dt, roll_speed, minfo_l,
                                                            xi0_l, tab)
                         qs = q + (c * dt) * kq
                         vs = v + (c * dt) * kv
@@ -493,17 +506,13 @@ def integrator(real_name: str = "f64"):
                                        True, stats, harm, energy, series)
                                 if ti.static(wear > 0):
                                     keep_contacts(N, S, b, rec, scratch, 0)
-                                if ti.static(wear == WEAR_HERTZ_ZONE):
-                                    hertz_zone_wear(N, S, b, scratch, 0, wprof, wgrid, wpar, wacc, geo_l, roll_speed,
-                                                    dt)
                             else:
                                 record(N, S, wear, b, r, rec, sched[j_ + 1, Node.COS], sched[j_ + 1, Node.SIN],
                                        0.5 * dt, False, stats, harm, energy, series)
                                 if ti.static(wear > 0):
                                     keep_contacts(N, S, b, rec, scratch, 1)
                                 if ti.static(wear == WEAR_HERTZ_ZONE):
-                                    hertz_zone_wear(N, S, b, scratch, 1, wprof, wgrid, wpar, wacc, geo_l, roll_speed,
-                                                    dt)
+                                    hertz_zone_wear(N, S, b, scratch, wprof, wgrid, wpar, wacc, geo_l, roll_speed, dt)
                                 if ti.static(wear == WEAR_PASS):
                                     pass_wear(N, S, b, scratch, wgrid, wpar, wacc, minfo, xi0, roll_speed, t_a, t_b)
                     q += (dt / RK4.b_denominator) * sq

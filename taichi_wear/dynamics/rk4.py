@@ -22,8 +22,10 @@ class ExplicitTableau:
     order: int
     # how far inside the step the first and last stage times are taken, as a fraction of the step:
     # a contact event on a step boundary is then seen from the step's own side (the stiffness
-    # jumps there; evaluated exactly on the boundary, both steps would see the same side of it)
+    # jumps there; evaluated exactly on the boundary, both steps would see the same side of it);
+    # float32 times of a run (~0.1 s, ulp ~1e-8 s) need a wider inset than float64 ones
     inset: float = 1e-6
+    inset_f32: float = 1e-3
 
     @property
     def stages(self) -> int:
@@ -33,7 +35,11 @@ class ExplicitTableau:
     def inset_c(self) -> tuple:
         """The stage times at which the time-dependent coefficients are taken: ``c``, with
         0 and 1 moved ``inset`` inside the step."""
-        return tuple(self.inset if c == 0.0 else 1.0 - self.inset if c == 1.0 else c for c in self.c)
+        return self.stage_times(self.inset)
+
+    def stage_times(self, inset: float) -> tuple:
+        """``c`` with 0 and 1 moved ``inset`` (a fraction of the step) inside the step."""
+        return tuple(inset if c == 0.0 else 1.0 - inset if c == 1.0 else c for c in self.c)
 
     @property
     def b(self) -> tuple:

@@ -72,7 +72,7 @@ class MeshTables:
         return (self.k_N_per_m * self.e_m).sum(-1) / self.k_N_per_m.sum(-1)
 
 
-RELIEF_TABLE_POINTS = 321  # flank points of an unworn relieved profile (the coupled loop's default grid)
+RELIEF_TABLE_POINTS = 641  # flank points of an unworn relieved profile (the coupled loop's default grid)
 
 
 def mesh_tables(stage: Stage, deviation_m: np.ndarray | None = None, n_table: int = DEFAULT_TABLE_POINTS,

@@ -61,9 +61,15 @@ def func_accumulate_flank(wgrid: ti.template(), wacc: ti.template(), b, flank,
     a_rb = a * r_b
     inv_a_rb = 1.0 / a_rb
     h = a_rb / rho_g
-    # candidate points (2 h covers the half-width at any point of the zone for h << rho)
-    j_lo = ti.max(int(ti.ceil((rho_g - 2.0 * h - half_step - x0) * inv_dx)), 0)
-    j_hi = ti.min(int(ti.floor((rho_g + 2.0 * h + half_step - x0) * inv_dx)), n - 1)
+    # candidate points: ahead of the centre the zone reaches h + half_step (h_j <= h there); behind
+    # it h_j = a r_b / x grows, and the reach d solves d = a r_b / (rho - d) + half_step, the smaller
+    # root of d^2 - (rho + s) d + rho (h + s) = 0 (s = half_step), 1 % added for rounding
+    disc = (rho_g + half_step) ** 2 - 4.0 * rho_g * (h + half_step)
+    behind = 2.0 * h + half_step  # a zone as wide as its distance from the base circle: a safe bound
+    if disc > 0.0:
+        behind = 1.01 * 0.5 * (rho_g + half_step - ti.sqrt(disc))
+    j_lo = ti.max(int(ti.ceil((rho_g - behind - x0) * inv_dx)), 0)
+    j_hi = ti.min(int(ti.floor((rho_g + h + half_step - x0) * inv_dx)), n - 1)
     for j in range(j_lo, j_hi + 1):
         x = x0 + j * wgrid[flank, FlankGrid.DROLL]
         inv_hj = x * inv_a_rb  # 1 / half-width in roll at the point itself
@@ -110,14 +116,15 @@ def func_accumulate_pair(wprof: ti.template(), wgrid: ti.template(), wpar: ti.te
 
 
 @ti.func
-def func_deposit_flank(wgrid: ti.template(), wacc: ti.template(), b, flank, y_a, y_b, g_a, g_b):
-    """One time step of a pair's pass over ``flank`` in closed form (docs/model.md section 5):
-    the contact centre moves from roll y_a to y_b [m] of the flank while its load x sliding
-    speed goes from g_a to g_b [N m/s]; every grid point it passes gets g there, linear in
-    the roll.  The points are those in [y_a, y_b) (or (y_b, y_a] for a flank rolled backwards),
-    so a point on the boundary of two steps, which share that roll bitwise, is counted once.
-    Per pass, k g r_b / (rho B V) is the wear depth the improved Archard law gives under a
-    load constant over the crossing, the Hertz half-width cancelling (``wear.archard``)."""
+def func_deposit_flank(wgrid: ti.template(), wacc: ti.template(), b, flank, y_a, y_b, f_a, f_b, s_a, s_b):
+    """One time step of a pair's pass over ``flank``, point by point (docs/model.md section 5):
+    the contact centre moves from roll y_a to y_b [m] of the flank while its load goes from
+    f_a to f_b [N] and its |sliding speed| from s_a to s_b [m/s]; every grid point it passes
+    gets the load, the speed and their product there, linear in the roll
+    (:class:`~taichi_wear.layouts.PassIntegral`).  The points are those in [y_a, y_b) (or
+    (y_b, y_a] for a flank rolled backwards), so a point on the boundary of two steps, which
+    share that roll bitwise, is counted once.  The Hertz zone's width enters on the host
+    (``wear.archard.zone_wear_per_pass``)."""
     n = wacc.shape[2]
     x0 = wgrid[flank, FlankGrid.ROLL0]
     inv_dx = wgrid[flank, FlankGrid.INV_DROLL]
@@ -129,25 +136,28 @@ def func_deposit_flank(wgrid: ti.template(), wacc: ti.template(), b, flank, y_a,
         j_lo = ti.max(int(ti.floor((y_b - x0) * inv_dx)) + 1, 0)
         j_hi = ti.min(int(ti.floor((y_a - x0) * inv_dx)), n - 1)
     if j_hi >= j_lo:
-        slope = (g_b - g_a) / (y_b - y_a)
+        inv_dy = 1.0 / (y_b - y_a)
         for j in range(j_lo, j_hi + 1):
-            x = x0 + j * wgrid[flank, FlankGrid.DROLL]
-            wacc[b, flank, j, PassIntegral.LOAD_SLIDE] = (wacc[b, flank, j, PassIntegral.LOAD_SLIDE]
-                                                          + g_a + slope * (x - y_a))
+            u = (x0 + j * wgrid[flank, FlankGrid.DROLL] - y_a) * inv_dy  # 0 at y_a, 1 at y_b
+            f = f_a + u * (f_b - f_a)
+            s = s_a + u * (s_b - s_a)
+            wacc[b, flank, j, PassIntegral.LOAD] = wacc[b, flank, j, PassIntegral.LOAD] + f
+            wacc[b, flank, j, PassIntegral.SLIDE] = wacc[b, flank, j, PassIntegral.SLIDE] + s
+            wacc[b, flank, j, PassIntegral.LOAD_SLIDE] = wacc[b, flank, j, PassIntegral.LOAD_SLIDE] + f * s
 
 
 @ti.func
 def func_deposit_pair(wgrid: ti.template(), wpar: ti.template(), wacc: ti.template(), b, ring_mesh, rho_a, rho_b,
-                      g_a, g_b):
+                      f_a, f_b, s_a, s_b):
     """One time step of a tooth pair's pass on both of its flanks (``func_deposit_flank``):
     its contact moves from roll rho_a to rho_b [m] on gear 1 (sun, or the ring with
-    ``ring_mesh``), load x |sliding speed| from g_a to g_b [N m/s]; the planet's roll follows
-    from the line of action as in :func:`func_accumulate_pair`."""
+    ``ring_mesh``), load f [N] and |sliding speed| s [m/s] from their values at a to those at
+    b; the planet's roll follows from the line of action as in :func:`func_accumulate_pair`."""
     f1, f2, sgn, line = 0, 1, 1.0, wpar[HertzConst.LINE_SP]
     if ring_mesh:
         f1, f2, sgn, line = 3, 2, -1.0, wpar[HertzConst.LINE_RP]
-    func_deposit_flank(wgrid, wacc, b, f1, rho_a, rho_b, g_a, g_b)
-    func_deposit_flank(wgrid, wacc, b, f2, sgn * (line - rho_a), sgn * (line - rho_b), g_a, g_b)
+    func_deposit_flank(wgrid, wacc, b, f1, rho_a, rho_b, f_a, f_b, s_a, s_b)
+    func_deposit_flank(wgrid, wacc, b, f2, sgn * (line - rho_a), sgn * (line - rho_b), f_a, f_b, s_a, s_b)
 
 
 @ti.kernel
