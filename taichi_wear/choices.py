@@ -8,6 +8,3 @@ ARCHES = ("cpu", "cuda", "vulkan")                # Taichi backends (backend.ini
 SAMPLING = ("random", "lhs", "sobol", "saltelli")  # campaign.design.unit_samples
 RELIEF_SHAPES = ("linear", "parabolic")           # deviation.relief_deviation_m: exponent 1 or 2
 DUTY_BASES = ("time", "cycles")                   # coupled.duty.DutyTable: what the bins' fractions are of
-# dynamics.simulate.DynamicsProblem.run: the wear integrals per flank point, closed form per pass
-# (the improved Archard law under a load constant over one crossing) or the exact Hertz-zone integrals
-WEAR_INTEGRATIONS = ("pass", "hertz_zone")

@@ -67,7 +67,6 @@ Arch = _choice("Arch", choices.ARCHES)
 Precision = _choice("Precision", choices.PRECISIONS)
 WearModel = _choice("WearModel", choices.WEAR_MODELS)
 StageUpdate = _choice("StageUpdate", choices.STAGE_UPDATES)
-WearIntegration = _choice("WearIntegration", choices.WEAR_INTEGRATIONS)
 
 
 def ranged(rng: L.Range):
@@ -377,19 +376,15 @@ SETTLE_OPT = typer.Option(_WD.settle_periods, callback=ranged(L.SETTLE_PERIODS),
     "Mesh periods settled after each profile update.", L.SETTLE_PERIODS))
 RECORD_OPT = typer.Option(_WD.record_periods, callback=ranged(L.RECORD_PERIODS), help=_range_help(
     "Mesh periods recorded per stage.", L.RECORD_PERIODS))
-WEAR_INTEGRATION_OPT = typer.Option(WearIntegration(_WD.wear_integration), help=(
-    "Wear integrals per flank point: pass (closed form per pass, the Hertz half-width cancelling) or hertz_zone "
-    "(exact over the Hertz zone)."))
 STAGE_UPDATE_OPT = typer.Option(StageUpdate(_WD.stage_update), help="Wear across a stage: ab2 (second order) or euler.")
 
 
-def _resolution(base: _W, n_profile, steps, max_increment, first_settle, settle, record, wear_integration,
-                stage_update) -> _W:
+def _resolution(base: _W, n_profile, steps, max_increment, first_settle, settle, record, stage_update) -> _W:
     from dataclasses import replace
 
     return replace(base, n_profile=n_profile, steps_per_period=steps, max_increment_m=max_increment,
                    first_settle_periods=first_settle, settle_periods=settle, record_periods=record,
-                   wear_integration=wear_integration.value, stage_update=stage_update.value)
+                   stage_update=stage_update.value)
 
 
 @app.command()
@@ -411,7 +406,6 @@ def simulate(
     first_settle: int = FIRST_SETTLE_OPT,
     settle: int = SETTLE_OPT,
     record: int = RECORD_OPT,
-    wear_integration: WearIntegration = WEAR_INTEGRATION_OPT,
     stage_update: StageUpdate = STAGE_UPDATE_OPT,
     as_json: bool = JSON_OPT,
     duty: Optional[Path] = typer.Option(None, help="TOML file with a [duty] table (load spectrum): its bins "
@@ -448,7 +442,7 @@ def simulate(
     slowest = min(duty_cycle.speed_rpm) if duty_cycle is not None else None
     check_stable_steps(stage, steps, "--steps", speed_rpm=slowest)
     settings = _resolution(_W(wear_model=wear_model.value, cycle_limit=cycles, wear_limit_m=wear_limit),
-                           n_profile, steps, max_increment, first_settle, settle, record, wear_integration, stage_update)
+                           n_profile, steps, max_increment, first_settle, settle, record, stage_update)
     timings: dict = {}
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[cyc]}"),
                   TimeElapsedColumn(), console=Console(stderr=True), transient=True) as bar:
@@ -507,7 +501,6 @@ def converge(
     first_settle: int = FIRST_SETTLE_OPT,
     settle: int = SETTLE_OPT,
     record: int = RECORD_OPT,
-    wear_integration: WearIntegration = WEAR_INTEGRATION_OPT,
     stage_update: StageUpdate = STAGE_UPDATE_OPT,
     as_json: bool = JSON_OPT,
 ):
@@ -524,7 +517,7 @@ def converge(
     stage = _stage(gearset, set_)
     if not stage.involute:
         raise SpecError("kind", stage.gearset.kind, "wear needs an involute gear set")
-    base = _resolution(_WD, n_profile, steps, max_increment, first_settle, settle, record, wear_integration, stage_update)
+    base = _resolution(_WD, n_profile, steps, max_increment, first_settle, settle, record, stage_update)
     res = convergence_study(stage, base)
     if as_json:
         sys.stdout.write(json.dumps(res) + "\n")
@@ -565,7 +558,7 @@ def reproduce(
     stage = _stage("chen2023", [])
     check_stable_steps(stage, steps, "--steps")
     settings = _resolution(default_settings(), n_profile, steps, max_increment, first_settle, settle, record,
-                           WearIntegration(_WD.wear_integration), StageUpdate(_WD.stage_update))
+                           StageUpdate(_WD.stage_update))
     write_report(run_study(settings, stage), out)
     typer.echo(f"wrote {out / 'README.md'}")
 

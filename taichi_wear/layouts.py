@@ -157,15 +157,6 @@ class WearIntegral(Layout):
     P_SLIDE_DT = 5  # int p |v_slide| dt [Pa m]
 
 
-class PassIntegral(Layout):
-    """Closed-form pass sums of every flank point over the recorded periods, [B, 4, n_prof,
-    size] (``wear.kernels.func_deposit_flank``)."""
-
-    LOAD = 0        # sum over passes of the pair load as the contact centre crosses the point [N]
-    SLIDE = 1       # sum over passes of |sliding speed| there [m/s]
-    LOAD_SLIDE = 2  # sum over passes of load x |sliding speed| [N m/s]
-
-
 class ContactSample(Layout):
     """One time step of a contact on one flank, [n_t, size]: the contact history of
     ``wear.kernels.integrals_from_history`` and the Hertz contact of a loaded pair

@@ -68,7 +68,7 @@ def _settings(spec: CampaignSpec):
         dte_std_growth=life.dte_std_growth, max_increment_m=sim.max_increment_m, n_profile=sim.n_profile,
         first_settle_periods=sim.first_settle_periods, settle_periods=sim.settle_periods,
         record_periods=sim.record_periods, steps_per_period=sim.steps_per_period,
-        wear_integration=sim.wear_integration, stage_update=sim.stage_update,
+        stage_update=sim.stage_update,
         milestones=tuple(m for m in spec.outputs.milestones if m < life.cycle_limit),
         k_free_horizon_m2_per_N=k_free_horizon(spec))
 

@@ -19,7 +19,7 @@ from typing import Annotated, Literal, Optional, Union
 from pydantic import Field, model_validator
 
 from .. import limits as L
-from ..choices import PRECISIONS, SAMPLING, STAGE_UPDATES, WEAR_INTEGRATIONS, WEAR_MODELS
+from ..choices import PRECISIONS, SAMPLING, STAGE_UPDATES, WEAR_MODELS
 from ..config import Strict, read_toml, validate
 from ..coupled.duty import DutyTable
 from ..coupled.loop import WearSettings
@@ -159,7 +159,6 @@ class Simulation(Strict):
     settle_periods: L.SETTLE_PERIODS.int_type = _W.settle_periods
     record_periods: L.RECORD_PERIODS.int_type = _W.record_periods
     n_profile: L.N_PROFILE.int_type = _W.n_profile
-    wear_integration: Literal[WEAR_INTEGRATIONS] = _W.wear_integration
     stage_update: Literal[STAGE_UPDATES] = _W.stage_update
     precision: Literal[PRECISIONS] = "f64"
 

@@ -100,7 +100,7 @@ def convergence_study(stage, base: WearSettings | None = None, reference: WearSe
 
 def _settings_dict(s: WearSettings) -> dict:
     keys = ("n_profile", "steps_per_period", "max_increment_m", "first_settle_periods", "settle_periods",
-            "record_periods", "wear_integration", "stage_update")
+            "record_periods", "stage_update")
     return {k: getattr(s, k) for k in keys}
 
 
@@ -108,7 +108,7 @@ def format_table(res: dict) -> str:
     b = res["base"]
     lines = [f"base: {b['n_profile']} flank points, {b['steps_per_period']} steps per mesh period, "
              f"{b['max_increment_m'] * 1e6:g} um stages, {b['first_settle_periods']} + {b['settle_periods']} settle / "
-             f"{b['record_periods']} recorded periods, {b['wear_integration']} wear integrals, "
+             f"{b['record_periods']} recorded periods, "
              f"{b['stage_update']} stages; {res['samples']} samples to {res['wear_limit_m'] * 1e6:g} um",
              f"{'setting':18s} {'cost':>8s} {'x base':>7s} {'life':>9s} {'profile':>9s} {'DTE std':>9s}"]
     for r in res["rows"]:

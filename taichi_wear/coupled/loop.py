@@ -19,12 +19,11 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from ..choices import STAGE_UPDATES, WEAR_INTEGRATIONS, WEAR_MODELS
+from ..choices import STAGE_UPDATES, WEAR_MODELS
 from ..geometry import FLANK_NAMES, N_FLANKS, PlanetaryGeometry
-from ..layouts import HertzConst
 from ..stage import SampleInputs, Stage
 from ..stiffness.load_sharing import solve_deflection
-from ..wear.archard import flank_half_width_roll_m, pass_factor_per_N, wear_per_pass, zone_wear_per_pass
+from ..wear.archard import wear_per_pass
 
 
 # RK4 steps per mesh period of the coupled loop (the dynamics alone: simulate.DEFAULT_STEPS_PER_PERIOD):
@@ -69,10 +68,6 @@ class WearSettings:
     settle_periods: int = 2           # after each profile update (warm start)
     record_periods: int = 1           # whole mesh periods recorded per stage (every slot sweeps the path once)
     steps_per_period: int = COUPLED_STEPS_PER_PERIOD
-    # the wear integrals per flank point: "hertz_zone", exact over the Hertz zone (section 5), or "pass",
-    # closed form per pass (Eq. 17 under a load constant over one crossing, the half-width cancelling);
-    # the dynamic load varies within one crossing, so "pass" errs by tens of per cent pointwise (section 10)
-    wear_integration: str = "hertz_zone"
     max_stages: int = 1000
     milestones: tuple = ()            # cycle counts every sample's stages land on exactly
     flank_wear_limits_m: tuple = (None, None, None, None)  # per flank (sun, planet x2, ring)
@@ -83,9 +78,6 @@ class WearSettings:
     def __post_init__(self):
         if self.wear_model not in WEAR_MODELS:
             raise ValueError(f"wear_model = {self.wear_model!r}: must be one of {', '.join(WEAR_MODELS)}")
-        if self.wear_integration not in WEAR_INTEGRATIONS:
-            raise ValueError(f"wear_integration = {self.wear_integration!r}: must be one of "
-                             f"{', '.join(WEAR_INTEGRATIONS)}")
         if self.stage_update not in STAGE_UPDATES:
             raise ValueError(f"stage_update = {self.stage_update!r}: must be one of {', '.join(STAGE_UPDATES)}")
 
@@ -154,7 +146,6 @@ class _OperatingGroup:
                                   input_speed_rpm=np.full(B * self.nj, duty.speed_rpm[bins[0]]))
             self.weights = np.array([duty.cycle_fraction[j] for j in bins])
         self.force = stage.planet_load_N_per_Nm * self.inputs.input_torque_Nm
-        self.pass_factor = self.half_width = None  # of the pass sums at the group's speed and loads (run_coupled)
         self.prob = self.q_ref = self.res = self.tables = None
 
     def rows(self, per_sample: np.ndarray) -> np.ndarray:
@@ -209,12 +200,6 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
     relief = None
     if stage.has_relief:
         relief = inputs.relief_scale[:, None, None] * stage.relief_m(st.n_profile)[None]
-    grid, radii = stage.flank_grid(st.n_profile), [t.base_radius_m for t in (geo.sun, geo.planet, geo.planet, geo.ring)]
-    for g in groups:  # the contact speed V = r_bs (w_s - w_c) along every line of action, the nominal pair loads
-        roll_speed = geo.sun.base_radius_m * g.inputs.input_speed_rpm * np.pi / 30 * (1 - 1 / geo.gear_ratio)
-        g.pass_factor = pass_factor_per_N(stage.flank_roll_m(st.n_profile), radii, geo.face_width_m, roll_speed)
-        g.half_width = flank_half_width_roll_m(stage.flank_roll_m(st.n_profile), radii, geo.sp.line_of_action_m,
-                                               geo.rp.line_of_action_m, stage.hertz[HertzConst.HALF_WIDTH_SQ], g.force)
     hist = WearHistory(geometry=geo, flank_roll_m=stage.flank_roll_m(st.n_profile),
                        n_bins=n_bins, duty=duty, relief_m=relief)
     wear = np.zeros((B, N_FLANKS, st.n_profile))
@@ -259,7 +244,7 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
                 g.prob.set_tables(g.tables)
                 settle = st.settle_periods
             g.res = g.prob.run(settle + st.record_periods, st.record_periods, st.steps_per_period, deviation_m=d_rows,
-                               samples=None if ran_rows.all() else ran_rows, wear_integration=st.wear_integration)
+                               samples=None if ran_rows.all() else ran_rows)
             timings["stiffness_s"] += t1 - t0
             timings["dynamics_s"] += time.perf_counter() - t1
             if i_stage == 0:
@@ -279,12 +264,7 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
                 g.prob.q[reset] = g.prob.static_state()[reset]
                 g.prob.v[reset] = 0.0
             # m per unit lam (k x this is m per cycle) at the group's operating points (Eqs. 17, 19)
-            if st.wear_integration == "pass":
-                r = zone_wear_per_pass(g.res.extras["wear_integrals"], passes, st.wear_model, grid, g.half_width,
-                                       g.pass_factor)
-            else:
-                r = wear_per_pass(g.res.extras["wear_integrals"], passes, st.wear_model)
-            r = r * g.rows(n_rate)[:, :, None]
+            r = wear_per_pass(g.res.extras["wear_integrals"], passes, st.wear_model) * g.rows(n_rate)[:, :, None]
             if g.weights is None:
                 rate = r
             else:  # Sec. 6 with a duty cycle: the cycle-weighted sum of the bins' rates

@@ -243,27 +243,3 @@ def relief_profiles_m(geo: PlanetaryGeometry, modifications, n_profile: int) -> 
                                         m.root_relief_m, m.root_relief_length_m, m.shape)
                      for t, f, m in zip(teeth, geo.flanks, mods)])
 
-
-def zone_box_sum(values, grid_row, half_width_roll_m):
-    """(1 / 2h) int over the part of [x - h, x + h] on the flank of a quantity linear between
-    the flank grid points, at every grid point x: the zone's box average with the part beyond
-    the flank counted as zero (a contact centre never gets there).  Exact, through the prefix
-    integral (piecewise quadratic).  ``values`` [B, n_prof], ``half_width_roll_m`` [B, n_prof]."""
-    B, n = values.shape
-    dx = grid_row[FlankGrid.DROLL]
-    big_e = np.zeros((B, n))
-    np.cumsum(0.5 * (values[:, 1:] + values[:, :-1]), axis=1, out=big_e[:, 1:])  # E_j / dx
-    rows = np.arange(B)[:, None]
-
-    def e_at(cell):  # E / dx at x0 + cell dx, cell clipped to the flank
-        cell = np.clip(cell, 0.0, n - 1.0)
-        j = np.minimum(cell.astype(np.intp), n - 2)
-        t = cell - j
-        v0, v1 = values[rows, j], values[rows, j + 1]
-        return big_e[rows, j] + t * v0 + 0.5 * t * t * (v1 - v0)
-
-    centre = np.arange(n)[None, :] * np.ones((B, 1))
-    hc = half_width_roll_m / dx
-    with np.errstate(invalid="ignore", divide="ignore"):
-        out = (e_at(centre + hc) - e_at(centre - hc)) / (2.0 * hc)
-    return np.where(hc > 0, out, values)

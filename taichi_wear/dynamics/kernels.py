@@ -26,13 +26,10 @@ import functools
 from ..backend import ti
 from ..layouts import (CosSin, Energy, GeoScalar as G, MeshInfo as MI, Node, PairContact, PairTable,
                        RowScalar as R, SampleParam as P, Stat, channel_layout, diag_layout, record_layout)
-from ..wear.kernels import func_accumulate_pair, func_deposit_pair
+from ..wear.kernels import func_accumulate_pair
 from .rk4 import RK4
 
 N_HARM = 5  # DTE harmonics recorded (1 ... N_HARM x mesh frequency)
-# the kernel's wear-integral variants (template argument ``wear``): none, or by choices.WEAR_INTEGRATIONS
-WEAR_OFF, WEAR_HERTZ_ZONE, WEAR_PASS = 0, 1, 2
-WEAR_VARIANT = {"hertz_zone": WEAR_HERTZ_ZONE, "pass": WEAR_PASS}
 
 
 def n_channels(n_planets: int) -> int:
@@ -290,7 +287,7 @@ def integrator(real_name: str = "f64"):
         sums run about the first recorded value (``Stat.SHIFT``), so the std of a channel
         with a large mean does not cancel."""
         C = ti.static(channel_layout(N))
-        R = ti.static(record_layout(N, S, wear > 0))
+        R = ti.static(record_layout(N, S, wear))
         for j in ti.static(range(C.size)):  # channel j: row j of the statistics and of the series
             x = rec[R.channels[j]]
             if ti.static(node):
@@ -358,10 +355,10 @@ def integrator(real_name: str = "f64"):
     def hertz_zone_wear(N: ti.template(), S: ti.template(), b, scratch: ti.template(), wprof: ti.template(),
                         wgrid: ti.template(), wpar: ti.template(), wacc: ti.template(), geo, roll_speed, dt):
         """The exact Hertz-zone integrals (``wear.kernels.func_accumulate_pair``) of one step:
-        every pair's contact centred at its roll at mid-step, sweeping the step's length, with
-        the mean of its load and sliding speed at the step's two ends (``step_pair``): the
-        midpoint rule in time, second order, and steps that tile the time axis exactly
-        whatever their lengths."""
+        each pair's contact over the step's first half with its load and sliding speed at the
+        start, over the second half with those at the end (``step_pair``), so that the halves
+        tile the time axis exactly whatever the steps' lengths; the candidate points of a
+        zone are those within its exact reach (``func_accumulate_flank``)."""
         quarter = 0.25 * roll_speed * dt  # the centre's travel over a quarter of the step
         inv_v = 1.0 / roll_speed
         for k in range(2 * N * S):  # pair slot k = S m + i of mesh m
@@ -375,37 +372,11 @@ def integrator(real_name: str = "f64"):
                                      scratch[b, at + PairContact.ROLL] + 3.0 * quarter, f_b, s_b, geo[G.R_SUN],
                                      geo[G.R_RING], geo[G.R_PLANET], quarter, inv_v)
 
-    @ti.func
-    def pass_wear(N: ti.template(), S: ti.template(), b, scratch: ti.template(), wgrid: ti.template(),
-                  wpar: ti.template(), wacc: ti.template(), minfo: ti.template(), xi0: ti.template(), roll_speed,
-                  t_a, t_b):
-        """The closed-form pass sums (``wear.kernels.func_deposit_pair``) of the step [t_a, t_b]
-        [s]: each pair's contact moves from its nominal roll at t_a to that at t_b, with
-        load x |sliding speed| from the step's start (scratch block 0) to its end (block 1).
-        A pair that passes its pitch of the path within the step (the contact position
-        wraps) is slot i at the start and slot i + 1 at the end."""
-        for k in range(2 * N * S):  # pair slot k = S m + i of mesh m
-            m = k // S
-            i = k - S * m
-            mt = ti.select(m >= N, 1, 0)
-            pitch = minfo[mt, MI.PITCH]
-            inv_pitch = minfo[mt, MI.INV_PITCH]
-            pos_a = xi0[m] + roll_speed * t_a
-            pos_a = pos_a - ti.floor(pos_a * inv_pitch) * pitch
-            pos_b = xi0[m] + roll_speed * t_b
-            pos_b = pos_b - ti.floor(pos_b * inv_pitch) * pitch
-            rho_a = minfo[mt, MI.START] + pos_a + i * pitch
-            i_b = ti.select(pos_b < pos_a, i + 1, i)  # the same pair's slot at t_b
-            rho_b = minfo[mt, MI.START] + pos_b + i_b * pitch
-            f_a, s_a, f_b, s_b = step_pair(N, S, b, k, scratch)
-            if f_a > 0.0 or f_b > 0.0:
-                func_deposit_pair(wgrid, wpar, wacc, b, m >= N, rho_a, rho_b, f_a, f_b, s_a, s_b)
-
     @ti.kernel
     def kernel_rk4(
         N: ti.template(),
         S: ti.template(),                      # pair slots per mesh (most pairs in contact at once)
-        wear: ti.template(),                   # WEAR_OFF, WEAR_HERTZ_ZONE or WEAR_PASS
+        wear: ti.template(),                   # with the Hertz-zone wear integrals of every flank point
         q_io: arr(2), v_io: arr(2),            # [B, ndof] state, updated in place
         par: arr(2),                           # [B, SampleParam]
         tab: arr(4),                           # [B, 2, n_tab, PairTable] pair stiffness (N/m), profile error (m)
@@ -422,7 +393,7 @@ def integrator(real_name: str = "f64"):
         wprof: arr(3),                         # [B, 4, n_prof] flank deviation (m), for worn radii (wear 1)
         wgrid: arr(2),                         # [4, FlankGrid] wear grid of each flank
         wpar: arr(1),                          # [HertzConst] (wear.archard.hertz_constants, Stage.hertz)
-        wacc: arr(4),                          # [B, 4, n_prof, WearIntegral or PassIntegral] wear integrals
+        wacc: arr(4),                          # [B, 4, n_prof, WearIntegral] wear integrals
         scratch: arr(2),                       # [B, 2 x 2N S PairContact] pair contacts of a step's two ends (wear)
         todo: ti.types.ndarray(dtype=ti.i32, ndim=1),  # the samples to integrate (the others are left as they are)
     ):
@@ -491,30 +462,28 @@ def integrator(real_name: str = "f64"):
                                                            xi0_l, tab)
                         qs = q + (c * dt) * kq
                         vs = v + (c * dt) * kv
-                        a, diag = rhs(N, S, wear > 0, qs, vs, rho, kk, ee, pl, mcs_l, pcs_l, rg_l, minv_l, kb_l,
+                        a, diag = rhs(N, S, wear, qs, vs, rho, kk, ee, pl, mcs_l, pcs_l, rg_l, minv_l, kb_l,
                                       cb_l, geo_l, vnom)
                         kq = vs
                         kv = a
                         sq += weight * kq
                         sv += weight * kv
                         if recorded and (stage == 0 or stage == RK4.stages - 1):
-                            rec = record_values(N, S, wear > 0, qs, vs, diag, pl, w_s, w_c, geo_l, kb_l, cb_l,
+                            rec = record_values(N, S, wear, qs, vs, diag, pl, w_s, w_c, geo_l, kb_l, cb_l,
                                                 pcs_l)
                             r = step - record_from
                             if stage == 0:
                                 record(N, S, wear, b, r, rec, sched[j_, Node.COS], sched[j_, Node.SIN], 0.5 * dt,
                                        True, stats, harm, energy, series)
-                                if ti.static(wear > 0):
+                                if ti.static(wear):
                                     keep_contacts(N, S, b, rec, scratch, 0)
                             else:
                                 record(N, S, wear, b, r, rec, sched[j_ + 1, Node.COS], sched[j_ + 1, Node.SIN],
                                        0.5 * dt, False, stats, harm, energy, series)
-                                if ti.static(wear > 0):
+                                if ti.static(wear):
                                     keep_contacts(N, S, b, rec, scratch, 1)
-                                if ti.static(wear == WEAR_HERTZ_ZONE):
+                                if ti.static(wear):
                                     hertz_zone_wear(N, S, b, scratch, wprof, wgrid, wpar, wacc, geo_l, roll_speed, dt)
-                                if ti.static(wear == WEAR_PASS):
-                                    pass_wear(N, S, b, scratch, wgrid, wpar, wacc, minfo, xi0, roll_speed, t_a, t_b)
                     q += (dt / RK4.b_denominator) * sq
                     v += (dt / RK4.b_denominator) * sv
                 for j in ti.static(range(ndof)):

@@ -11,7 +11,6 @@ import numpy as np
 from ..errors import SpecError
 from ..geometry import N_FLANKS
 from ..layouts import CosSin, Energy, GeoScalar, MeshInfo, PairTable, SampleParam, Stat
-from ..choices import WEAR_INTEGRATIONS
 from ..stage import SampleInputs, Stage
 from .model import PlanetaryModel, build_model
 
@@ -299,7 +298,7 @@ class DynamicsProblem:
     def run(self, n_periods: int, record_periods: int | None = None,
             steps_per_period: int = DEFAULT_STEPS_PER_PERIOD, series: bool = False,
             deviation_m: np.ndarray | None = None, samples: np.ndarray | None = None,
-            wear_integration: str = "hertz_zone", events: bool = True) -> DynamicsResult:
+            events: bool = True) -> DynamicsResult:
         """Integrate ``n_periods`` mesh periods, recording the last ``record_periods`` (0:
         integrate only, every statistic NaN).
 
@@ -313,14 +312,13 @@ class DynamicsProblem:
 
         With ``deviation_m`` [B, 4, n_prof] (the current flank deviation, relief plus wear) the
         wear integrals of every flank point over the recorded periods are returned in
-        ``extras["wear_integrals"]``: with ``wear_integration`` "pass" the closed-form pass sums
-        [B, 4, n_prof, PassIntegral] (``wear.kernels.func_deposit_flank``), with "hertz_zone"
-        the exact Hertz-zone integrals on the worn radii [B, 4, n_prof, WearIntegral]
-        (``wear.kernels.func_accumulate_flank``; exact with uniform steps).
+        ``extras["wear_integrals"]``: the exact Hertz-zone integrals on the worn radii
+        [B, 4, n_prof, WearIntegral] (``wear.kernels.func_accumulate_flank``) over the two
+        halves of every step, each with the contacts of its end.
         """
         from ..backend import cpu_threads
-        from ..layouts import FlankGrid, HertzConst, Node, PairContact, PassIntegral, WearIntegral
-        from .kernels import N_HARM, WEAR_OFF, WEAR_VARIANT, channel_names, integrator, n_channels
+        from ..layouts import FlankGrid, HertzConst, Node, PairContact, WearIntegral
+        from .kernels import N_HARM, channel_names, integrator, n_channels
 
         m = self.model
         N = m.n_planets
@@ -328,8 +326,6 @@ class DynamicsProblem:
         f_mesh = float(self.mesh_frequency_Hz[0])  # not a batch mean: results must not depend on the batch
         if not np.allclose(self.mesh_frequency_Hz, f_mesh, rtol=1e-12):
             raise ValueError("input_speed_rpm must be equal across a batch (one time step)")
-        if wear_integration not in WEAR_INTEGRATIONS:
-            raise ValueError(f"wear_integration = {wear_integration!r}: must be one of {', '.join(WEAR_INTEGRATIONS)}")
         period = 1.0 / f_mesh
         sched = self.schedule(steps_per_period, events)
         M = len(sched) - 1
@@ -343,13 +339,12 @@ class DynamicsProblem:
         ser = np.zeros((B, n_rec if series else 0, nch), dt_)
         q = np.ascontiguousarray(self.q, dt_)
         v = np.ascontiguousarray(self.v, dt_)
-        mode = WEAR_OFF if deviation_m is None else WEAR_VARIANT[wear_integration]
-        if mode:
+        with_wear = deviation_m is not None
+        if with_wear:
             wprof = np.ascontiguousarray(deviation_m, dt_)
             wgrid = self.stage.flank_grid(wprof.shape[2])
             wpar = self.stage.hertz
-            cols = PassIntegral.size() if wear_integration == "pass" else WearIntegral.size()
-            wacc = np.zeros(wprof.shape + (cols,), dt_)
+            wacc = np.zeros(wprof.shape + (WearIntegral.size(),), dt_)
         else:  # placeholders of the right rank: the kernel variant without wear never reads them
             wprof, wgrid = np.zeros((B, 4, 2), dt_), np.ones((4, FlankGrid.size()), dt_)
             wpar, wacc = np.zeros(HertzConst.size(), dt_), np.zeros((B, 4, 2, 1), dt_)
@@ -359,9 +354,9 @@ class DynamicsProblem:
         # over them; GPU: one thread per sample
         todo = np.arange(B, dtype=np.int32) if samples is None else np.arange(B, dtype=np.int32)[samples]
         n_workers = 512 * cpu_threads() if self.arch == "cpu" else max(len(todo), 1)
-        scratch = np.zeros((B, 2 * 2 * N * slots * PairContact.size() if mode else 1), dt_)
+        scratch = np.zeros((B, 2 * 2 * N * slots * PairContact.size() if with_wear else 1), dt_)
         integrator(self.precision)(
-            N=N, S=slots, wear=mode, q_io=q, v_io=v, par=c(self.par),
+            N=N, S=slots, wear=with_wear, q_io=q, v_io=v, par=c(self.par),
             tab=c(PairTable.pack(stiffness=self.tables.k_N_per_m, error=self.tables.e_m)),
             mcs=c(self._row_cs), rg=c(self._row_scalars), minv=c(1.0 / m.mass_kg), kb=c(m.bearing_k.ravel()),
             cb=c(m.bearing_c.ravel()), geo=c(self.geo), minfo=c(self.tables.info), xi0=c(self.xi0),
@@ -396,4 +391,4 @@ class DynamicsProblem:
             power_W=power, q_m=self.q, v_m_per_s=self.v, t_end_s=self.t, dt_s=period / M,
             mesh_frequency_Hz=self.mesh_frequency_Hz, series=ser.astype(float) if series else None,
             series_time_s=(t_start + (record_from // M + rec_phase) * period) if series else None,
-            extras={"wear_integrals": wacc.astype(float)} if mode else {})
+            extras={"wear_integrals": wacc.astype(float)} if with_wear else {})

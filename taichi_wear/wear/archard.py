@@ -13,7 +13,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..choices import WEAR_MODELS
-from ..layouts import FlankGrid, HertzConst, PassIntegral, WearIntegral
+from ..layouts import HertzConst, WearIntegral
 
 # Paper Table 3: wear coefficients [m^2/N] of the reciprocating tests (Sec. 3.1): 30 N at
 # 2, 3, 4, 5 Hz, then 3 Hz at 10, 30, 50, 70 N (3 Hz at 30 N appears in both series).
@@ -88,77 +88,6 @@ def engagements_per_sun_revolution(z_sun: int, z_planet: int, z_ring: int, n_pla
 # wear laws linear in the wear coefficient: each is k times a k-free contact integral (wear_per_pass),
 # so k is an exact scale of the coupled history (docs/model.md section 12)
 LINEAR_IN_K = WEAR_MODELS
-
-
-def pass_factor_per_N(flank_roll_m: np.ndarray, base_radii_m, face_width_m: float, roll_speed_m_per_s) -> np.ndarray:
-    """[B or 1, 4, n_prof] r_b / (rho B V) [s/m^2]: the
-    depth per pass over k of a unit load x |sliding speed| at roll rho [m] of each flank
-    (docs/model.md section 5): mean Hertz pressure F / (2 a B) times the sliding distance
-    2 a |v_s| r_b / (rho V) of a point crossed at the contact speed V rho / r_b (Eq. 18), the
-    half-width a cancelling.  ``base_radii_m`` [4] of the flanks' gears, V [B] or scalar [m/s]."""
-    r_b = np.asarray(base_radii_m, dtype=float)[:, None]
-    V = np.reshape(np.asarray(roll_speed_m_per_s, dtype=float), (-1, 1, 1))
-    return (r_b / (flank_roll_m * face_width_m))[None] / V
-
-
-def flank_half_width_roll_m(flank_roll_m: np.ndarray, base_radii_m, line_sp_m: float, line_rp_m: float,
-                            half_width_sq_m_per_N: float, load_N) -> np.ndarray:
-    """[B, 4, n_prof] Hertz half-width in roll on each flank [m], a r_b / rho, where each flank
-    point meets its mate under the pair load ``load_N`` [B] on the unworn radii of curvature
-    (Eq. 18: 1/R = 1/rho_1 + 1/rho_2, the ring concave: 1/rho_p - 1/rho_r).  ``base_radii_m``
-    [4] of the flanks' gears (sun, planet, planet, ring); ``half_width_sq_m_per_N`` = a^2 / (F R)
-    (``HertzConst.HALF_WIDTH_SQ``)."""
-    x = np.asarray(flank_roll_m, dtype=float)
-    # the two rolls of each flank point's contact: (gear 1, planet), from the lines of action
-    sun, pl_s = x[0], line_sp_m - x[0]
-    ring, pl_r = x[3], x[3] - line_rp_m
-    inv_r = np.stack([1 / sun + 1 / pl_s, 1 / x[1] + 1 / (line_sp_m - x[1]),
-                      1 / x[2] - 1 / (x[2] + line_rp_m), 1 / pl_r - 1 / ring])
-    a = np.sqrt(half_width_sq_m_per_N * np.reshape(np.asarray(load_N, dtype=float), (-1, 1, 1)) / inv_r[None])
-    return a * (np.asarray(base_radii_m, dtype=float)[:, None] / x)[None]
-
-
-def zone_wear_per_pass(sums: np.ndarray, passes: float, model: str, grid: np.ndarray, half_width_roll_m: np.ndarray,
-                       pass_factor: np.ndarray) -> np.ndarray:
-    """Wear depth per engagement divided by k [Pa m], [B, 4, n_prof], from the point-by-point
-    pass sums [B, 4, n_prof, PassIntegral] (``wear.kernels.func_deposit_flank``), spread over
-    the Hertz zone on the host (docs/model.md section 5).
-
-    A flank point x sees every contact centre within its zone [x - h, x + h], h the half-width
-    in roll (``flank_half_width_roll_m``, at the nominal load); the centre crosses the zone at
-    the speed V, so the exact integrals are averages over the zone of the centre's values at
-    each position, which the pass sums sample:
-    improved (Eq. 17): mean pressure <F>_ell / (2 a B) (elliptic weight, over the part of the
-    zone on the flank) x sliding distance (2 h / V) <|v_s|>_box (box weight, the part beyond the
-    flank zero), with h = a r_b / x: <F>_ell <|v_s|>_box r_b / (x B V);
-    integral: <F |v_s|>_ell r_b / (x B V) times the flank part of the ellipse;
-    classic: 4 / pi <F>_box <|v_s|>_box r_b / (x B V).
-    ``pass_factor`` = r_b / (x B V) (:func:`pass_factor_per_N`), ``grid`` [4, FlankGrid]."""
-    from ..deviation import contact_averaged_deviation_m, ellipse_area, zone_box_sum
-
-    if model not in WEAR_MODELS:
-        raise ValueError(f"wear_model = {model!r}: must be one of {', '.join(WEAR_MODELS)}")
-    B, n_f, n = sums.shape[:3]
-    out = np.empty((B, n_f, n))
-    for f in range(n_f):
-        g = grid[f]
-        x = g[FlankGrid.ROLL0] + g[FlankGrid.DROLL] * np.arange(n)
-        h = np.broadcast_to(half_width_roll_m[:, f], (B, n))
-        F, S, FS = (sums[:, f, :, c] / passes for c in (PassIntegral.LOAD, PassIntegral.SLIDE, PassIntegral.LOAD_SLIDE))
-        if model == "integral":
-            ua = np.clip((x[0] - x) / h, -1.0, 1.0)
-            ub = np.clip((x[-1] - x) / h, -1.0, 1.0)
-            on_flank = (ellipse_area(ub) - ellipse_area(ua)) / (0.5 * np.pi)
-            out[:, f] = contact_averaged_deviation_m(FS, g, x[None], h) * on_flank
-        elif model == "improved":
-            out[:, f] = contact_averaged_deviation_m(F, g, x[None], h) * zone_box_sum(S, g, h)
-        else:
-            ua = np.clip((x[0] - x) / h, -1.0, 1.0)
-            ub = np.clip((x[-1] - x) / h, -1.0, 1.0)
-            with np.errstate(invalid="ignore", divide="ignore"):
-                box_f = np.where(ub > ua, zone_box_sum(F, g, h) * 2.0 / (ub - ua), F)  # the flank part's average
-            out[:, f] = 4.0 / np.pi * box_f * zone_box_sum(S, g, h)
-    return out * pass_factor
 
 
 def wear_per_pass(integrals: np.ndarray, passes: float, model: str) -> np.ndarray:

@@ -21,7 +21,7 @@ import numpy as np
 
 from ..backend import ti
 from ..deviation.kernels import func_deviation_at
-from ..layouts import ContactSample as CS, FlankGrid, HertzConst, PairContact, PassIntegral, WearIntegral
+from ..layouts import ContactSample as CS, FlankGrid, HertzConst, PairContact, WearIntegral
 
 
 @ti.func
@@ -113,51 +113,6 @@ def func_accumulate_pair(wprof: ti.template(), wgrid: ti.template(), wpar: ti.te
     func_accumulate_flank(wgrid, wacc, b, f1, rho1, r_b1, hw, p0, vs_abs, half_step, inv_v)
     func_accumulate_flank(wgrid, wacc, b, f2, rho2, r_b_planet, hw, p0, vs_abs, half_step, inv_v)
     return hw, p0
-
-
-@ti.func
-def func_deposit_flank(wgrid: ti.template(), wacc: ti.template(), b, flank, y_a, y_b, f_a, f_b, s_a, s_b):
-    """One time step of a pair's pass over ``flank``, point by point (docs/model.md section 5):
-    the contact centre moves from roll y_a to y_b [m] of the flank while its load goes from
-    f_a to f_b [N] and its |sliding speed| from s_a to s_b [m/s]; every grid point it passes
-    gets the load, the speed and their product there, linear in the roll
-    (:class:`~taichi_wear.layouts.PassIntegral`).  The points are those in [y_a, y_b) (or
-    (y_b, y_a] for a flank rolled backwards), so a point on the boundary of two steps, which
-    share that roll bitwise, is counted once.  The Hertz zone's width enters on the host
-    (``wear.archard.zone_wear_per_pass``)."""
-    n = wacc.shape[2]
-    x0 = wgrid[flank, FlankGrid.ROLL0]
-    inv_dx = wgrid[flank, FlankGrid.INV_DROLL]
-    j_lo, j_hi = 0, -1
-    if y_b > y_a:
-        j_lo = ti.max(int(ti.ceil((y_a - x0) * inv_dx)), 0)
-        j_hi = ti.min(int(ti.ceil((y_b - x0) * inv_dx)) - 1, n - 1)
-    elif y_b < y_a:
-        j_lo = ti.max(int(ti.floor((y_b - x0) * inv_dx)) + 1, 0)
-        j_hi = ti.min(int(ti.floor((y_a - x0) * inv_dx)), n - 1)
-    if j_hi >= j_lo:
-        inv_dy = 1.0 / (y_b - y_a)
-        for j in range(j_lo, j_hi + 1):
-            u = (x0 + j * wgrid[flank, FlankGrid.DROLL] - y_a) * inv_dy  # 0 at y_a, 1 at y_b
-            f = f_a + u * (f_b - f_a)
-            s = s_a + u * (s_b - s_a)
-            wacc[b, flank, j, PassIntegral.LOAD] = wacc[b, flank, j, PassIntegral.LOAD] + f
-            wacc[b, flank, j, PassIntegral.SLIDE] = wacc[b, flank, j, PassIntegral.SLIDE] + s
-            wacc[b, flank, j, PassIntegral.LOAD_SLIDE] = wacc[b, flank, j, PassIntegral.LOAD_SLIDE] + f * s
-
-
-@ti.func
-def func_deposit_pair(wgrid: ti.template(), wpar: ti.template(), wacc: ti.template(), b, ring_mesh, rho_a, rho_b,
-                      f_a, f_b, s_a, s_b):
-    """One time step of a tooth pair's pass on both of its flanks (``func_deposit_flank``):
-    its contact moves from roll rho_a to rho_b [m] on gear 1 (sun, or the ring with
-    ``ring_mesh``), load f [N] and |sliding speed| s [m/s] from their values at a to those at
-    b; the planet's roll follows from the line of action as in :func:`func_accumulate_pair`."""
-    f1, f2, sgn, line = 0, 1, 1.0, wpar[HertzConst.LINE_SP]
-    if ring_mesh:
-        f1, f2, sgn, line = 3, 2, -1.0, wpar[HertzConst.LINE_RP]
-    func_deposit_flank(wgrid, wacc, b, f1, rho_a, rho_b, f_a, f_b, s_a, s_b)
-    func_deposit_flank(wgrid, wacc, b, f2, sgn * (line - rho_a), sgn * (line - rho_b), f_a, f_b, s_a, s_b)
 
 
 @ti.kernel
