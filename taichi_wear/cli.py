@@ -329,19 +329,26 @@ def bench(
     precision: Precision = typer.Option(Precision.f64, help="Floating-point type of the kernel."),
     compile_times: bool = typer.Option(True, "--compile-times/--no-compile-times",
                                        help="Measure cold and warm kernel compile time."),
+    coupled: int = typer.Option(64, callback=ranged(L.BENCH_COUPLED_SAMPLES), help=(
+        "Samples of the coupled-loop timing at the default resolution (0: none).")),
     as_json: bool = JSON_OPT,
 ):
-    """Throughput of the dynamics kernel.
+    """Kernel throughput and the coupled loop's cost per sample.
 
     Beside the NumPy batch version of the same right-hand side.
 
-    Sample-steps per second and GFLOP/s on the paper's gear set, and kernel compile time.
+    Sample-steps per second and GFLOP/s on the paper's gear set, kernel compile time, and the
+    wall time per sample of the coupled loop at the default resolution (the default campaign's
+    samples to 8 um).
 
     Example: taichi-wear bench --samples 1024 --samples 8192 --json
     """
+    from .coupled.cost import time_coupled
     from .dynamics.bench import DEFAULT_BATCHES, run_bench
 
     res = run_bench(tuple(samples) if samples else DEFAULT_BATCHES, arch.value, precision.value, compile_times)
+    if coupled:
+        res["coupled"] = time_coupled(coupled, precision.value, arch.value)
     if as_json:
         sys.stdout.write(json.dumps(res) + "\n")
         return
@@ -351,6 +358,11 @@ def bench(
         typer.echo(f"  batch {r['batch']:6d}: taichi {r['taichi_sample_steps_per_s']:.3e} sample-steps/s "
                    f"({r['taichi_GFLOP_per_s']:.2f} GFLOP/s), numpy {r['numpy_sample_steps_per_s']:.3e}, "
                    f"speed-up {r['speedup']:.1f}x")
+    if "coupled" in res:
+        c = res["coupled"]
+        typer.echo(f"  coupled loop, {c['batch']} samples to 8 um ({c['n_profile']} points, {c['steps_per_period']} "
+                   f"steps): {c['s_per_sample']:.3f} s per sample, {c['samples_per_min']:.0f} samples/min "
+                   f"(stiffness {c['stiffness_s']:.1f} s, dynamics {c['dynamics_s']:.1f} s, wear {c['wear_s']:.1f} s)")
     if "compile" in res:
         typer.echo(f"  compile: {res['compile']}")
 
@@ -502,23 +514,26 @@ def converge(
     settle: int = SETTLE_OPT,
     record: int = RECORD_OPT,
     stage_update: StageUpdate = STAGE_UPDATE_OPT,
+    reference: bool = typer.Option(False, help="Also run the reference: 4x the points, 4x the steps, a quarter "
+                                               "of the stage (minutes)."),
     as_json: bool = JSON_OPT,
 ):
     """Convergence study of the coupled loop's resolution settings.
 
-    The 8 Table 3 wear coefficients x friction 0.10 and 0.20, each setting of the base
-    refined alone and all together: the largest relative change of life, of the final wear
+    Friction 0.05, 0.10, 0.15, 0.20, 0.30 at one wear coefficient (an exact scale), each setting of
+    the base refined alone and all together, and with --reference a run with 4x the points, 4x
+    the steps and a quarter of the stage: the largest relative change of life, of the final wear
     profiles and of the s-p DTE std, with the cost (docs/model.md section 10).
 
     Example: taichi-wear converge --n-profile 161 --steps 512 --json
     """
-    from .coupled.convergence import convergence_study, format_table
+    from .coupled.convergence import convergence_study, format_table, reference_settings
 
     stage = _stage(gearset, set_)
     if not stage.involute:
         raise SpecError("kind", stage.gearset.kind, "wear needs an involute gear set")
     base = _resolution(_WD, n_profile, steps, max_increment, first_settle, settle, record, stage_update)
-    res = convergence_study(stage, base)
+    res = convergence_study(stage, base, reference_settings(base) if reference else None)
     if as_json:
         sys.stdout.write(json.dumps(res) + "\n")
         return

@@ -77,9 +77,12 @@ def test_simulate_prints_a_summary_sun_only_without_friction():
 
 @pytest.mark.slow  # times the kernel for seconds by design
 def test_bench_json_and_text():
-    r = runner.invoke(app, ["bench", "--samples", "4", "--no-compile-times", "--json"])
+    r = runner.invoke(app, ["bench", "--samples", "4", "--no-compile-times", "--coupled", "2", "--json"])
     assert r.exit_code == 0, r.output
     b = json.loads(r.stdout)
+    c = b["coupled"]  # the coupled loop at the default resolution: two samples to 8 um or 8e4 revolutions
+    assert c["batch"] == 2 and c["stages"] >= 2 and c["s_per_sample"] == pytest.approx(c["wall_s"] / 2)
+    assert c["samples_per_min"] == pytest.approx(120 / c["wall_s"]) and c["dynamics_s"] > 0
     assert b["arch"] == "cpu" and b["precision"] == "f64" and "compile" not in b
     assert b["flops_per_step"] > 0 and b["threads"] >= 1
     (row,) = b["results"]
@@ -100,16 +103,15 @@ def test_converge_json_at_tiny_settings():
     r = runner.invoke(app, ["converge", *CONVERGE, "--json"])
     assert r.exit_code == 0, r.output
     c = json.loads(r.stdout)
-    assert c["samples"] == 16 and c["wear_limit_m"] == 8e-6
+    assert c["samples"] == 5 and c["wear_limit_m"] == 8e-6
     assert c["base"]["n_profile"] == 11 and c["base"]["steps_per_period"] == 128
     assert c["base"]["max_increment_m"] == 4e-6
     life = np.array(c["life_base"], dtype=float)
-    assert len(life) == 16 and np.isfinite(life).all() and (life > 0).all() and (life < c["cycle_limit"]).all()
-    # life ~ 1 / k: the largest Table 3 coefficient (2.74e-15) wears out first, the smallest (1.19e-15) last
-    k = np.repeat([2.74e-15, 1.67e-15, 1.19e-15, 1.83e-15, 1.79e-15, 1.67e-15, 1.75e-15, 1.49e-15], 2)
-    assert life.argmin() // 2 == k[::2].argmax() and life.argmax() // 2 == k[::2].argmin()
+    assert len(life) == 5 and np.isfinite(life).all() and (life > 0).all() and (life < c["cycle_limit"]).all()
+    # one wear coefficient, friction 0.05 ... 0.30: life within a few per cent across them (Lambda
+    # = k life spans 1.6 % over mu in [0.1, 0.2], engineering notes; 10 % bounds the coarse grid)
+    assert life.max() / life.min() < 1.1
     rows = {row["setting"]: row for row in c["rows"]}
-    # contact integrals on every step already (the default): no separate contact refinement
     assert list(rows) == ["base", "flank points x2", "time step / 2", "stage / 2", "periods x2", "all refined"]
     assert rows["base"]["cost_vs_base"] == 1.0
     for name, row in rows.items():

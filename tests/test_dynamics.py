@@ -213,21 +213,39 @@ def test_in_phase_planets_cancel_sun_forces():
     assert v_in < 0.01 * v_seq
 
 
-@pytest.mark.study  # time-step convergence up to T/2048
-def test_paper_set_converges_in_time_step():
+@pytest.mark.study  # time-step convergence up to T/4096, with and without the event schedule
+def test_steps_on_the_contact_events_restore_rk4s_order():
+    """RK4's order on the dynamic statistics (std of the s-p and r-p DTE, of the sun's
+    vibration velocity and of planet 0's load share over 10 periods after 30), against T/4096
+    on the event schedule: with every pair entry, exit and pitch crossing on a step boundary
+    (dynamics/schedule.py) the error falls by >= 2^2.5 per halving of the step from T/256 to
+    T/1024 (measured 4.7e-3 -> 3.4e-5, a slope of 3.6); with uniform steps, which put the
+    stiffness jumps inside steps, it falls at first order only (1.7e-2 -> 1.0e-3 at best) and
+    stays more than 5 x larger at T/1024."""
     gs = load_gearset("chen2023")
-    out = {}
-    for steps in (256, 1024, 2048):
-        r = DynamicsProblem(Stage.build(gs)).run(30, 10, steps_per_period=steps)
-        out[steps] = np.array([r.column(k, s)[0] for k, s in (
-            ("dte_sp_0_m", "std"), ("dte_rp_0_m", "std"), ("sun_velocity_x_m_per_s", "std"),
-            ("sun_velocity_x_m_per_s", "max"), ("load_sharing_dynamic_0", "std"))])
-    e256 = np.abs(out[256] / out[2048] - 1)
-    e1024 = np.abs(out[1024] / out[2048] - 1)
-    # Pair stiffness jumps at contact entry and exit, so fixed-step RK4 converges only to
-    # first order there (docs/model.md section 7): statistics at the default T/256 are within
-    # 2 % of T/2048 (measured 1.3 %), at T/1024 within 0.5 % (measured 0.25 %).
-    assert e256.max() < 0.02 and e1024.max() < 0.005 and e1024.max() < e256.max(), (e256, e1024)
+    keys = (("dte_sp_0_m", "std"), ("dte_rp_0_m", "std"), ("sun_velocity_x_m_per_s", "std"),
+            ("load_sharing_dynamic_0", "std"))
+
+    def stats(steps, events):
+        r = DynamicsProblem(Stage.build(gs)).run(40, 10, steps_per_period=steps, events=events)
+        return np.array([r.column(k, s)[0] for k, s in keys])
+
+    ref = stats(4096, True)
+    err = {(n, ev): np.abs(stats(n, ev) / ref - 1).max() for n in (256, 1024) for ev in (True, False)}
+    slope_events = np.log2(err[256, True] / err[1024, True]) / 2
+    assert slope_events > 2.5 and err[1024, True] < 1e-3, err
+    assert err[1024, False] > 5 * err[1024, True], err
+    # the schedule: as many steps as asked, every event on a boundary
+    p = DynamicsProblem(Stage.build(gs))
+    phase = p.schedule(256)[:, Node.PHASE]
+    from taichi_wear.dynamics.schedule import event_phases
+
+    speed = gs.operating.input_speed_rpm * np.pi / 30
+    ev = event_phases(p.tables.info, p.xi0, p.tables.pitch_roll_m,
+                      p.model.radius_sun_m * speed * (1 - 1 / p.model.gear_ratio), p.t)
+    assert len(phase) - 1 >= 256 and np.all(np.diff(phase) > 0)
+    assert np.all(np.min(np.abs(ev[:, None] - phase[None, :]), axis=1) < 1e-12)
+    assert np.diff(phase).max() <= 1.5 / 256
 
 
 def test_friction_regularisation_and_load_shaft_do_not_shape_the_statistics():

@@ -1,7 +1,9 @@
 """Convergence study of the coupled loop (``taichi-wear converge``): the resolution settings
-refined each alone and all together around a base, on a batch that spans the paper's test
-data (the 8 wear coefficients of Table 3 x friction 0.10 and 0.20), reporting how much each
-refinement moves the life, the final wear profiles and the s-p DTE std, and what it costs.
+refined each alone and all together around a base, and a reference with 4x the flank points,
+4x the steps and a quarter of the stage, on friction 0.05 ... 0.30 (the wear coefficient is an
+exact scale of the history, docs/model.md section 12, so one value stands for all), reporting
+how much each refinement moves the life, the final wear profiles and the s-p DTE std, and
+what it costs.
 
 A setting is converged when refining it moves every sample's answer by less than the
 tolerance one accepts; a default is chosen as the cheapest base whose answers lie within
@@ -16,22 +18,27 @@ from dataclasses import replace
 
 import numpy as np
 
-from ..wear.archard import TABLE3_WEAR_COEFFICIENT_M2_PER_N
 from .loop import WearSettings, run_coupled, stages_frame
 
-STUDY_FRICTION = (0.10, 0.20)
+STUDY_FRICTION = (0.05, 0.10, 0.15, 0.20, 0.30)
+STUDY_WEAR_COEFFICIENT_M2_PER_N = 2e-15  # any value: life x k is the same (section 12)
 WEAR_LIMIT_M = 8e-6       # the default campaign's limit
 CYCLE_LIMIT = 3e5         # long enough for every study sample to reach the limit
 
 
 def study_inputs(gs):
-    """16 samples: every Table 3 wear coefficient at friction 0.10 and 0.20."""
+    """One sample per friction coefficient of ``STUDY_FRICTION``, one wear coefficient."""
     from ..stage import SampleInputs
 
-    k = np.array(list(TABLE3_WEAR_COEFFICIENT_M2_PER_N.values()))
-    kk, mm = np.meshgrid(k, STUDY_FRICTION, indexing="ij")
-    return SampleInputs.from_gearset(gs, kk.size, wear_coefficient_m2_per_N=kk.ravel(),
-                                     friction_coefficient=mm.ravel())
+    mu = np.array(STUDY_FRICTION)
+    return SampleInputs.from_gearset(gs, len(mu), wear_coefficient_m2_per_N=np.full(len(mu), STUDY_WEAR_COEFFICIENT_M2_PER_N),
+                                     friction_coefficient=mu)
+
+
+def reference_settings(base: WearSettings) -> WearSettings:
+    """4x the flank points (4 n - 3, nesting the grid), 4x the steps, a quarter of the stage."""
+    return replace(base, n_profile=4 * base.n_profile - 3, steps_per_period=4 * base.steps_per_period,
+                   max_increment_m=base.max_increment_m / 4)
 
 
 def refinements(base: WearSettings) -> dict[str, WearSettings]:

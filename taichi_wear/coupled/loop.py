@@ -244,7 +244,7 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
                 g.prob.set_tables(g.tables)
                 settle = st.settle_periods
             g.res = g.prob.run(settle + st.record_periods, st.record_periods, st.steps_per_period, deviation_m=d_rows,
-                               samples=None if ran_rows.all() else ran_rows)
+                               samples=None if ran_rows.all() else ran_rows, wear_model=st.wear_model)
             timings["stiffness_s"] += t1 - t0
             timings["dynamics_s"] += time.perf_counter() - t1
             if i_stage == 0:

@@ -1,5 +1,6 @@
 """Throughput of the dynamics kernel against the NumPy batch version of the same RHS
-(``taichi-wear bench``).  Timing lives here, never in tests."""
+(``taichi-wear bench``; the coupled loop's cost per sample: ``coupled.cost``).  Timing lives
+here, never in tests."""
 
 from __future__ import annotations
 
@@ -21,11 +22,12 @@ def flops_per_step(n_planets: int, slots: int) -> float:
     Per mesh and stage: deflection, its rate and the two sliding products (40), damping share
     (2), generalised-force update (30), per slot stiffness sums (2) and load, damping and
     friction (23); per planet bearing 35; central bearings 36; input torque 2; accelerations
-    ndof; RK4 stage updates 8 ndof per stage and 4 ndof per step; contact geometry twice per
-    step, per mesh 6 and per slot 15 (roll, table index, two interpolations)."""
+    ndof; RK4 stage updates 8 ndof per stage and 4 ndof per step; contact geometry three times
+    per step (just inside its start and end, and its middle), per mesh 6 and per slot 15 (roll,
+    table index, two interpolations)."""
     ndof = 3 * (n_planets + 3)
     per_stage = 2 * n_planets * (72 + 25 * slots) + 35 * n_planets + 36 + 2 + 9 * ndof
-    return 4 * per_stage + 4 * ndof + 2 * 2 * n_planets * (6 + 15 * slots)
+    return 4 * per_stage + 4 * ndof + 3 * 2 * n_planets * (6 + 15 * slots)
 
 
 def _problem(batch: int, precision: str = "f64", arch: str = "cpu"):
@@ -50,6 +52,7 @@ def time_taichi(batch: int, precision: str = "f64", arch: str = "cpu", min_sampl
     p = _problem(batch, precision, arch)
     p.run(1, 1, steps_per_period=64)  # compile and warm up
     periods = max(1, int(np.ceil(min_sample_steps / batch / 256)))
+    steps = len(p.schedule(256)) - 1  # 256 uniform steps with the contact events on their boundaries
     best = np.inf
     for _ in range(repeats):
         t = time.perf_counter()
@@ -59,7 +62,7 @@ def time_taichi(batch: int, precision: str = "f64", arch: str = "cpu", min_sampl
 
             ti.sync()
         best = min(best, time.perf_counter() - t)
-    return batch * periods * 256 / best
+    return batch * periods * steps / best
 
 
 def time_numpy(batch: int, min_sample_steps: float = 2e5, repeats: int = REPEATS, max_steps: int = 2000) -> float:

@@ -352,8 +352,9 @@ def integrator(real_name: str = "f64"):
         return f_a, s_a, f_b, s_b
 
     @ti.func
-    def hertz_zone_wear(N: ti.template(), S: ti.template(), b, scratch: ti.template(), wprof: ti.template(),
-                        wgrid: ti.template(), wpar: ti.template(), wacc: ti.template(), geo, roll_speed, dt):
+    def hertz_zone_wear(N: ti.template(), S: ti.template(), cols: ti.template(), b, scratch: ti.template(),
+                        wprof: ti.template(), wgrid: ti.template(), wpar: ti.template(), wacc: ti.template(), geo,
+                        roll_speed, dt):
         """The exact Hertz-zone integrals (``wear.kernels.func_accumulate_pair``) of one step:
         each pair's contact over the step's first half with its load and sliding speed at the
         start, over the second half with those at the end (``step_pair``), so that the halves
@@ -365,10 +366,10 @@ def integrator(real_name: str = "f64"):
             f_a, s_a, f_b, s_b = step_pair(N, S, b, k, scratch)
             at = ti.static(PairContact.size()) * k
             if f_a > 0.0:  # the first half with the start's contact
-                func_accumulate_pair(wprof, wgrid, wpar, wacc, b, k // S >= N, scratch[b, at + PairContact.ROLL] + quarter,
+                func_accumulate_pair(wprof, wgrid, wpar, wacc, cols, b, k // S >= N, scratch[b, at + PairContact.ROLL] + quarter,
                                      f_a, s_a, geo[G.R_SUN], geo[G.R_RING], geo[G.R_PLANET], quarter, inv_v)
             if f_b > 0.0:  # the second half with the end's
-                func_accumulate_pair(wprof, wgrid, wpar, wacc, b, k // S >= N,
+                func_accumulate_pair(wprof, wgrid, wpar, wacc, cols, b, k // S >= N,
                                      scratch[b, at + PairContact.ROLL] + 3.0 * quarter, f_b, s_b, geo[G.R_SUN],
                                      geo[G.R_RING], geo[G.R_PLANET], quarter, inv_v)
 
@@ -377,6 +378,7 @@ def integrator(real_name: str = "f64"):
         N: ti.template(),
         S: ti.template(),                      # pair slots per mesh (most pairs in contact at once)
         wear: ti.template(),                   # with the Hertz-zone wear integrals of every flank point
+        cols: ti.template(),                   # those of the WearIntegral columns the wear law reads
         q_io: arr(2), v_io: arr(2),            # [B, ndof] state, updated in place
         par: arr(2),                           # [B, SampleParam]
         tab: arr(4),                           # [B, 2, n_tab, PairTable] pair stiffness (N/m), profile error (m)
@@ -483,7 +485,8 @@ def integrator(real_name: str = "f64"):
                                 if ti.static(wear):
                                     keep_contacts(N, S, b, rec, scratch, 1)
                                 if ti.static(wear):
-                                    hertz_zone_wear(N, S, b, scratch, wprof, wgrid, wpar, wacc, geo_l, roll_speed, dt)
+                                    hertz_zone_wear(N, S, cols, b, scratch, wprof, wgrid, wpar, wacc, geo_l, roll_speed,
+                                                    dt)
                     q += (dt / RK4.b_denominator) * sq
                     v += (dt / RK4.b_denominator) * sv
                 for j in ti.static(range(ndof)):

@@ -41,10 +41,8 @@ def summary(res: DynamicsResult, n_planets: int, b: int = 0) -> dict:
 
 def series_frame(res: DynamicsResult, b: int = 0) -> pd.DataFrame:
     """Recorded time series of sample ``b``: time_s and every channel."""
-    n = res.series.shape[1]
-    t0 = res.t_end_s - n * res.dt_s
     df = pd.DataFrame(res.series[b], columns=res.channels)
-    df.insert(0, "time_s", t0 + res.dt_s * np.arange(n))
+    df.insert(0, "time_s", res.series_time_s)  # the step starts: the steps end on the contact events
     return df
 
 
@@ -79,9 +77,12 @@ def plot_series(df: pd.DataFrame, mesh_frequency_Hz: float, n_planets: int, dire
     figs["load_sharing.png"] = fig
     fig = Figure(figsize=(7, 3.2), constrained_layout=True)
     ax = fig.subplots()
-    dt = float(df["time_s"].iloc[1] - df["time_s"].iloc[0])
+    t = df["time_s"].to_numpy()
+    dt = (t[-1] - t[0]) / (len(t) - 1)
+    t_uniform = t[0] + dt * np.arange(len(t))  # the steps end on the contact events: resample uniformly for the FFT
     for col, label in (("dte_sp_0_m", "sun-planet"), ("dte_rp_0_m", "ring-planet")):
-        x = df[col].to_numpy() - df[col].mean()
+        x = np.interp(t_uniform, t, df[col].to_numpy())
+        x -= x.mean()
         amp = 2 * np.abs(np.fft.rfft(x)) / len(x)
         f = np.fft.rfftfreq(len(x), dt) / mesh_frequency_Hz
         ax.semilogy(f, amp * 1e6 + 1e-12, label=label)

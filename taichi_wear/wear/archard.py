@@ -90,6 +90,12 @@ def engagements_per_sun_revolution(z_sun: int, z_planet: int, z_ring: int, n_pla
 LINEAR_IN_K = WEAR_MODELS
 
 
+# the contact integrals each wear law reads (wear_per_pass): the dynamics kernel adds only these
+WEAR_INTEGRALS = {"improved": (WearIntegral.P_DT, WearIntegral.DT, WearIntegral.SLIDE_DT),
+                  "classic": (WearIntegral.PASSES, WearIntegral.P0_PASSES, WearIntegral.SLIDE_DT),
+                  "integral": (WearIntegral.P_SLIDE_DT,)}
+
+
 def wear_per_pass(integrals: np.ndarray, passes: float, model: str) -> np.ndarray:
     """Wear depth per engagement divided by k [Pa m], [B, 4, n_prof], from the exact Hertz-zone
     integrals [..., WearIntegral] of the recorded periods (``wear.kernels.func_accumulate_flank``)

@@ -24,25 +24,36 @@ from ..deviation.kernels import func_deviation_at
 from ..layouts import ContactSample as CS, FlankGrid, HertzConst, PairContact, WearIntegral
 
 
+ALL_INTEGRALS = tuple(WearIntegral)  # the test kernels below add every integral
+
+
 @ti.func
 def func_half_disc_strip(u1, u2):
     """int_u1^u2 sqrt(1 - x^2) dx for -1 <= u1 <= u2 <= 1, with one arcsine:
     asin u2 - asin u1 = asin(u2 c1 - u1 c2), c = sqrt(1 - u^2), which holds when
     u1 u2 >= 0 or u1^2 + u2^2 <= 1 (always, for a time step short against the contact
     zone; two arcsines otherwise).  The difference form also avoids the cancellation
-    of two nearly equal areas."""
+    of two nearly equal areas.  A short strip has a small angle, asin x = x (1 + x^2/6 +
+    3 x^4/40 + 5 x^6/112 + 35 x^8/1152 + ...): below |x| = 0.05 the series to x^9 is within
+    1e-16 of it (the next term, 63 x^11 / 2816) at a fraction of an arcsine's cost; the sweep
+    of one half step over a zone point is such a strip in most of the zone."""
     c1 = ti.sqrt(ti.max(1.0 - u1 * u1, 0.0))
     c2 = ti.sqrt(ti.max(1.0 - u2 * u2, 0.0))
     d_asin = 0.0
     if u1 * u2 >= 0.0 or u1 * u1 + u2 * u2 <= 1.0:
-        d_asin = ti.asin(ti.min(ti.max(u2 * c1 - u1 * c2, -1.0), 1.0))
+        x = ti.min(ti.max(u2 * c1 - u1 * c2, -1.0), 1.0)
+        if ti.abs(x) < 0.05:
+            x2 = x * x
+            d_asin = x * (1.0 + x2 * (1.0 / 6.0 + x2 * (3.0 / 40.0 + x2 * (5.0 / 112.0 + x2 * (35.0 / 1152.0)))))
+        else:
+            d_asin = ti.asin(x)
     else:
         d_asin = ti.asin(u2) - ti.asin(u1)
     return 0.5 * (u2 * c2 - u1 * c1 + d_asin)
 
 
 @ti.func
-def func_accumulate_flank(wgrid: ti.template(), wacc: ti.template(), b, flank,
+def func_accumulate_flank(wgrid: ti.template(), wacc: ti.template(), cols: ti.template(), b, flank,
                           rho_g, r_b, a, p0, vs_abs, half_step, inv_v):
     """Add one time step of a contact of half-width a [m] and peak pressure p0 [Pa],
     centred at roll rho_g [m] of ``flank`` and moving along it at V = 1 / inv_v [m/s],
@@ -54,7 +65,9 @@ def func_accumulate_flank(wgrid: ti.template(), wacc: ti.template(), b, flank,
     int p dt = p0 (A(u2) - A(u1)) h / V with A the area under sqrt(1 - u^2),
     h = a r_b / rho_j the half-width in roll distance at the point (ds = rho / r_b drho).
     One division per point: the rest are products with reciprocals
-    (``wgrid`` [4, FlankGrid] holds 1 / spacing)."""
+    (``wgrid`` [4, FlankGrid] holds 1 / spacing).  Only the integrals in ``cols`` (a tuple of
+    :class:`~taichi_wear.layouts.WearIntegral` members, those the wear law reads:
+    ``wear.archard.WEAR_INTEGRALS``) are added."""
     n = wacc.shape[2]
     x0 = wgrid[flank, FlankGrid.ROLL0]
     inv_dx = wgrid[flank, FlankGrid.INV_DROLL]
@@ -79,19 +92,27 @@ def func_accumulate_flank(wgrid: ti.template(), wacc: ti.template(), b, flank,
         if u2 > u1:
             hj_v = a_rb / x * inv_v
             t_in = (u2 - u1) * hj_v
-            p_dt = p0 * func_half_disc_strip(u1, u2) * hj_v
+            if ti.static(WearIntegral.P_DT in cols or WearIntegral.P_SLIDE_DT in cols):
+                p_dt = p0 * func_half_disc_strip(u1, u2) * hj_v
+                if ti.static(WearIntegral.P_DT in cols):
+                    wacc[b, flank, j, WearIntegral.P_DT] = wacc[b, flank, j, WearIntegral.P_DT] + p_dt
+                if ti.static(WearIntegral.P_SLIDE_DT in cols):
+                    wacc[b, flank, j, WearIntegral.P_SLIDE_DT] = wacc[b, flank, j, WearIntegral.P_SLIDE_DT] + vs_abs * p_dt
+            if ti.static(WearIntegral.DT in cols):
+                wacc[b, flank, j, WearIntegral.DT] = wacc[b, flank, j, WearIntegral.DT] + t_in
+            if ti.static(WearIntegral.SLIDE_DT in cols):
+                wacc[b, flank, j, WearIntegral.SLIDE_DT] = wacc[b, flank, j, WearIntegral.SLIDE_DT] + vs_abs * t_in
             passes = 0.5 * (u2 - u1)
-            wacc[b, flank, j, WearIntegral.P_DT] = wacc[b, flank, j, WearIntegral.P_DT] + p_dt
-            wacc[b, flank, j, WearIntegral.DT] = wacc[b, flank, j, WearIntegral.DT] + t_in
-            wacc[b, flank, j, WearIntegral.SLIDE_DT] = wacc[b, flank, j, WearIntegral.SLIDE_DT] + vs_abs * t_in
-            wacc[b, flank, j, WearIntegral.PASSES] = wacc[b, flank, j, WearIntegral.PASSES] + passes
-            wacc[b, flank, j, WearIntegral.P0_PASSES] = wacc[b, flank, j, WearIntegral.P0_PASSES] + p0 * passes
-            wacc[b, flank, j, WearIntegral.P_SLIDE_DT] = wacc[b, flank, j, WearIntegral.P_SLIDE_DT] + vs_abs * p_dt
+            if ti.static(WearIntegral.PASSES in cols):
+                wacc[b, flank, j, WearIntegral.PASSES] = wacc[b, flank, j, WearIntegral.PASSES] + passes
+            if ti.static(WearIntegral.P0_PASSES in cols):
+                wacc[b, flank, j, WearIntegral.P0_PASSES] = wacc[b, flank, j, WearIntegral.P0_PASSES] + p0 * passes
 
 
 @ti.func
 def func_accumulate_pair(wprof: ti.template(), wgrid: ti.template(), wpar: ti.template(), wacc: ti.template(),
-                         b, ring_mesh, rho1, force, vs_abs, r_b_sun, r_b_ring, r_b_planet, half_step, inv_v):
+                         cols: ti.template(), b, ring_mesh, rho1, force, vs_abs, r_b_sun, r_b_ring, r_b_planet,
+                         half_step, inv_v):
     """One recorded step of a loaded tooth pair on both of its flanks; returns the Hertz
     half-width [m] and peak pressure [Pa] (the dynamics kernel drops them, the tests read them).
 
@@ -110,8 +131,8 @@ def func_accumulate_pair(wprof: ti.template(), wgrid: ti.template(), wpar: ti.te
     R = r1 * r2 / (sgn * r2 + r1)  # Eq. 18, worn radii
     hw = ti.sqrt(wpar[HertzConst.HALF_WIDTH_SQ] * force * R)  # Hertz half-width
     p0 = wpar[HertzConst.PEAK] * force / hw
-    func_accumulate_flank(wgrid, wacc, b, f1, rho1, r_b1, hw, p0, vs_abs, half_step, inv_v)
-    func_accumulate_flank(wgrid, wacc, b, f2, rho2, r_b_planet, hw, p0, vs_abs, half_step, inv_v)
+    func_accumulate_flank(wgrid, wacc, cols, b, f1, rho1, r_b1, hw, p0, vs_abs, half_step, inv_v)
+    func_accumulate_flank(wgrid, wacc, cols, b, f2, rho2, r_b_planet, hw, p0, vs_abs, half_step, inv_v)
     return hw, p0
 
 
@@ -123,7 +144,7 @@ def kernel_contact_history(hist: ti.types.ndarray(dtype=ti.f64, ndim=2), flank: 
     half-width (m), peak pressure (Pa), |v_slide| (m/s) at steps dt apart (sample 0)."""
     for _ in range(1):
         for k in range(hist.shape[0]):
-            func_accumulate_flank(wgrid, wacc, 0, flank, hist[k, CS.ROLL], r_b, hist[k, CS.HALF_WIDTH],
+            func_accumulate_flank(wgrid, wacc, ALL_INTEGRALS, 0, flank, hist[k, CS.ROLL], r_b, hist[k, CS.HALF_WIDTH],
                                   hist[k, CS.PEAK], hist[k, CS.SLIDE], 0.5 * roll_speed * dt, 1.0 / roll_speed)
 
 
@@ -156,7 +177,7 @@ def kernel_pair_history(pairs: ti.types.ndarray(dtype=ti.f64, ndim=2), ring_mesh
             rho1 = pairs[k, PairContact.ROLL]
             force = pairs[k, PairContact.FORCE]
             vs_abs = ti.abs(pairs[k, PairContact.SLIDE])
-            hw, p0 = func_accumulate_pair(wprof, wgrid, wpar, wacc, 0, ring_mesh != 0, rho1, force, vs_abs, r_b_sun,
+            hw, p0 = func_accumulate_pair(wprof, wgrid, wpar, wacc, ALL_INTEGRALS, 0, ring_mesh != 0, rho1, force, vs_abs, r_b_sun,
                                           r_b_ring, r_b_planet, 0.5 * roll_speed * dt, 1.0 / roll_speed)
             hertz[k, CS.ROLL] = rho1
             hertz[k, CS.HALF_WIDTH] = hw
