@@ -32,7 +32,7 @@ def improved_vs_integral(stage: Stage) -> dict:
     p = DynamicsProblem(stage)
     wear = np.zeros((1, 4, 41))
     p.run(30, 1)
-    res = p.run(8, 8, deviation_m=wear)
+    res = p.run(8, 8, deviation_m=wear, wear_model=None)  # every integral: both laws read from one run
     W = res.extras["wear_integrals"]
     imp = wear_per_pass(W, stage.n_planets * 8, "improved")[0]
     itg = wear_per_pass(W, stage.n_planets * 8, "integral")[0]

@@ -16,7 +16,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..layouts import FlankGrid
-from . import deviation_at, ellipse_area, ellipse_moment
+from . import _segment_integrals, deviation_at
 
 
 def contact_averaged_deviation_exact_m(profile_m, grid_row, rho_m, half_width_roll_m):
@@ -33,21 +33,10 @@ def contact_averaged_deviation_exact_m(profile_m, grid_row, rho_m, half_width_ro
     num = np.zeros(rho.shape)
     den = np.zeros(rho.shape)
     with np.errstate(invalid="ignore", divide="ignore"):  # h = 0: no weight, the point value
-        for k in range(-reach, reach + 1):
-            j = seg + k
-            ok = (j >= 0) & (j <= n - 2)
-            jj = np.clip(j, 0, n - 2)
-            xa = x0 + jj * dx
-            ua = np.clip((xa - rho) / h, -1.0, 1.0)
-            ub = np.clip((xa + dx - rho) / h, -1.0, 1.0)
-            ea, eb = profile_m[rows, jj], profile_m[rows, jj + 1]
-            # e on the segment as alpha + beta u: e = ea + (eb - ea) (x - xa) / dx, x = rho + h u
-            beta = (eb - ea) * h / dx
-            alpha = ea + (eb - ea) * (rho - xa) / dx
-            area = np.where(ok, ellipse_area(ub) - ellipse_area(ua), 0.0)
-            moment = np.where(ok, ellipse_moment(ub) - ellipse_moment(ua), 0.0)
-            num += alpha * area + beta * moment
-            den += area
+        for k in range(-reach, reach + 1):  # every segment the zone can touch, each exactly
+            num_k, den_k = _segment_integrals(profile_m, rows, rho, h, x0, dx, seg + k)
+            num += num_k
+            den += den_k
     point = deviation_at(profile_m, grid_row, rho)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(den > 1e-12, num / den, point)

@@ -298,7 +298,7 @@ class DynamicsProblem:
     def run(self, n_periods: int, record_periods: int | None = None,
             steps_per_period: int = DEFAULT_STEPS_PER_PERIOD, series: bool = False,
             deviation_m: np.ndarray | None = None, samples: np.ndarray | None = None,
-            events: bool = True, wear_model: str = "improved") -> DynamicsResult:
+            events: bool = True, wear_model: str | None = "improved") -> DynamicsResult:
         """Integrate ``n_periods`` mesh periods, recording the last ``record_periods`` (0:
         integrate only, every statistic NaN).
 
@@ -315,7 +315,7 @@ class DynamicsProblem:
         ``extras["wear_integrals"]``: the exact Hertz-zone integrals on the worn radii
         [B, 4, n_prof, WearIntegral] (``wear.kernels.func_accumulate_flank``) over the two
         halves of every step, each with the contacts of its end; only those ``wear_model``
-        reads are added (``wear.archard.WEAR_INTEGRALS``), the others are zero.
+        reads are added (``wear.archard.WEAR_INTEGRALS``), the others are zero (None: all).
         """
         from ..backend import cpu_threads
         from ..layouts import FlankGrid, HertzConst, Node, PairContact, WearIntegral
@@ -358,7 +358,7 @@ class DynamicsProblem:
         n_workers = 512 * cpu_threads() if self.arch == "cpu" else max(len(todo), 1)
         scratch = np.zeros((B, 2 * 2 * N * slots * PairContact.size() if with_wear else 1), dt_)
         integrator(self.precision)(
-            N=N, S=slots, wear=with_wear, cols=WEAR_INTEGRALS[wear_model] if with_wear else (), q_io=q, v_io=v, par=c(self.par),
+            N=N, S=slots, wear=with_wear, cols=(() if not with_wear else tuple(WearIntegral) if wear_model is None else WEAR_INTEGRALS[wear_model]), q_io=q, v_io=v, par=c(self.par),
             tab=c(PairTable.pack(stiffness=self.tables.k_N_per_m, error=self.tables.e_m)),
             mcs=c(self._row_cs), rg=c(self._row_scalars), minv=c(1.0 / m.mass_kg), kb=c(m.bearing_k.ravel()),
             cb=c(m.bearing_c.ravel()), geo=c(self.geo), minfo=c(self.tables.info), xi0=c(self.xi0),
