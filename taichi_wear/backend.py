@@ -112,7 +112,7 @@ def init(arch: str = "cpu", threads: int | None = None, offline_cache: bool = Tr
         raise ValueError(f"arch = {arch!r}: must be one of {', '.join(ARCHS)}")
     kwargs = dict(arch=ARCHS[arch], default_fp=ti.f64, fast_math=fast_math,
                   log_level=ti.WARN if verbose() else ti.ERROR,  # compile-time warnings only when asked
-                  offline_cache=offline_cache, debug=os.environ.get("TAICHI_WEAR_DEBUG") == "1")
+                  offline_cache=offline_cache)
     if threads:
         kwargs["cpu_max_num_threads"] = int(threads)
     with taichi_output():
