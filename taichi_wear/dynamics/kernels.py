@@ -366,8 +366,9 @@ def integrator(real_name: str = "f64"):
             f_a, s_a, f_b, s_b = step_pair(N, S, b, k, scratch)
             at = ti.static(PairContact.size()) * k
             if f_a > 0.0:  # the first half with the start's contact
-                func_accumulate_pair(wprof, wgrid, wpar, wacc, cols, b, k // S >= N, scratch[b, at + PairContact.ROLL] + quarter,
-                                     f_a, s_a, geo[G.R_SUN], geo[G.R_RING], geo[G.R_PLANET], quarter, inv_v)
+                func_accumulate_pair(wprof, wgrid, wpar, wacc, cols, b, k // S >= N,
+                                     scratch[b, at + PairContact.ROLL] + quarter, f_a, s_a, geo[G.R_SUN],
+                                     geo[G.R_RING], geo[G.R_PLANET], quarter, inv_v)
             if f_b > 0.0:  # the second half with the end's
                 func_accumulate_pair(wprof, wgrid, wpar, wacc, cols, b, k // S >= N,
                                      scratch[b, at + PairContact.ROLL] + 3.0 * quarter, f_b, s_b, geo[G.R_SUN],
@@ -392,7 +393,7 @@ def integrator(real_name: str = "f64"):
         harm: arr(4),                          # [B, 2, N_HARM, CosSin] DTE of planet 0 (sp, rp)
         energy: arr(2),                        # [B, Energy] work integrals (J)
         series: arr(3),                        # [B, n_series, n_ch]; n_series 0 or >= recorded steps
-        wprof: arr(3),                         # [B, 4, n_prof] flank deviation (m), for worn radii (wear 1)
+        wprof: arr(3),                         # [B, 4, n_prof] flank deviation (m), for worn radii (with wear)
         wgrid: arr(2),                         # [4, FlankGrid] wear grid of each flank
         wpar: arr(1),                          # [HertzConst] (wear.archard.hertz_constants, Stage.hertz)
         wacc: arr(4),                          # [B, 4, n_prof, WearIntegral] wear integrals
@@ -484,7 +485,6 @@ def integrator(real_name: str = "f64"):
                                        0.5 * dt, False, stats, harm, energy, series)
                                 if ti.static(wear):
                                     keep_contacts(N, S, b, rec, scratch, 1)
-                                if ti.static(wear):
                                     hertz_zone_wear(N, S, cols, b, scratch, wprof, wgrid, wpar, wacc, geo_l, roll_speed,
                                                     dt)
                     q += (dt / RK4.b_denominator) * sq
