@@ -54,8 +54,6 @@ def step_schedule(steps_per_period: int, events=()) -> np.ndarray:
     ev = np.sort(np.mod(np.asarray(events, dtype=float), 1.0))
     if len(ev):
         ev = ev[np.r_[True, np.diff(ev) > MERGE]]
-        if len(ev) > 1 and ev[-1] > 1.0 - MERGE and ev[0] < MERGE:
-            ev = ev[:-1]
     for phi in ev:
         if phi < MERGE or phi > 1.0 - MERGE:  # on the period's own boundary
             continue
