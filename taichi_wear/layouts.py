@@ -121,6 +121,7 @@ class Node(Layout):
     PHASE = 0       # time since the period's start / mesh period [-]
     COS = 1         # cos(2 pi PHASE), for the DTE Fourier sums
     SIN = 2         # sin(2 pi PHASE)
+    EVENT = 3       # 1: a contact event (a pair's entry, exit or pitch crossing) is on this node, else 0
 
 
 class Energy(Layout):

@@ -376,15 +376,28 @@ def integrator(real_name: str = "f64"):
     @ti.func
     def hertz_zone_wear(N: ti.template(), S: ti.template(), nr, cols: ti.template(), b, scratch: ti.template(),
                         wprof: ti.template(), wgrid: ti.template(), wpar: ti.template(), wacc: ti.template(), geo,
-                        roll_speed, dt):
-        """The exact Hertz-zone integrals (``wear.kernels.func_accumulate_pair``) of one step:
-        each pair's contact over the step's first half with its load and sliding speed at the
-        start, over the second half with those at the end (``step_pair``), so that the halves
-        tile the time axis exactly whatever the steps' lengths; the candidate points of a
-        zone are those within its exact reach (``func_accumulate_flank``).  The flanks of sample b
-        are rows b nr ... b nr + nr - 1 of ``wprof`` and ``wacc``: with nr = N each planet's own in
-        row b nr + n, the sun's and the ring's in row b nr (every planet adds to them); nr = 1: one row."""
+                        roll_speed, dt, first, merge, dt_next):
+        """The exact Hertz-zone integrals (``wear.kernels.func_accumulate_pair``) of one step,
+        node by node: each step boundary's contact holds from the midpoint of the step before it
+        to the midpoint of the step after it, so that the intervals tile the time axis exactly
+        whatever the steps' lengths (docs/model.md section 10).  Where a contact event sits on a
+        node (a pair enters, leaves, crosses its pitch point: ``Node.EVENT``) its two sides
+        differ, and each half takes the contact of its own side: the step's first half that of
+        its start (``first``: the start is such a node, or the first recorded one), its second
+        half that of its end.  Elsewhere (``merge``) the end's contact covers the end's whole
+        interval, this step's second half and the next step's first half (``dt_next`` [s]
+        long), in one pass over the zone's points instead of two; the next step then skips its
+        first half.  The candidate points of a zone are those within its exact reach
+        (``func_accumulate_flank``).  The flanks of sample b are rows b nr ... b nr + nr - 1 of
+        ``wprof`` and ``wacc``: with nr = N each planet's own in row b nr + n, the sun's and the
+        ring's in row b nr (every planet adds to them); nr = 1: one row."""
         quarter = 0.25 * roll_speed * dt  # the centre's travel over a quarter of the step
+        # the end's interval: centre and half-length, in roll from the step's start
+        end_centre = 3.0 * quarter
+        end_half = quarter
+        if merge:
+            end_centre = 0.25 * roll_speed * (3.0 * dt + dt_next)
+            end_half = 0.25 * roll_speed * (dt + dt_next)
         inv_v = 1.0 / roll_speed
         for k in range(2 * N * S):  # pair slot k = S m + i of mesh m
             f_a, s_a, f_b, s_b = step_pair(N, S, b, k, scratch)
@@ -393,14 +406,14 @@ def integrator(real_name: str = "f64"):
             b2 = b1
             if nr > 1:
                 b2 = b1 + (k // S) % N  # the planet's own row
-            if f_a > 0.0:  # the first half with the start's contact
+            if first and f_a > 0.0:  # the first half with the start's contact
                 func_accumulate_pair(wprof, wgrid, wpar, wacc, cols, b1, b2, k // S >= N,
                                      scratch[b, at + PairContact.ROLL] + quarter, f_a, s_a, geo[G.R_SUN],
                                      geo[G.R_RING], geo[G.R_PLANET], quarter, inv_v)
-            if f_b > 0.0:  # the second half with the end's
+            if f_b > 0.0:  # the end's interval with the end's contact
                 func_accumulate_pair(wprof, wgrid, wpar, wacc, cols, b1, b2, k // S >= N,
-                                     scratch[b, at + PairContact.ROLL] + 3.0 * quarter, f_b, s_b, geo[G.R_SUN],
-                                     geo[G.R_RING], geo[G.R_PLANET], quarter, inv_v)
+                                     scratch[b, at + PairContact.ROLL] + end_centre, f_b, s_b, geo[G.R_SUN],
+                                     geo[G.R_RING], geo[G.R_PLANET], end_half, inv_v)
 
     @ti.kernel
     def kernel_rk4(
@@ -521,8 +534,15 @@ def integrator(real_name: str = "f64"):
                                        0.5 * dt, False, stats, harm, energy, series)
                                 if ti.static(wear):
                                     keep_contacts(N, S, b, rec, scratch, 1)
+                                    # the next step's length (the schedule repeats every period)
+                                    j_n = j_ + 1
+                                    if j_n == M:
+                                        j_n = 0
+                                    dt_next = (sched[j_n + 1, Node.PHASE] - sched[j_n, Node.PHASE]) * period
+                                    first = step == record_from or sched[j_, Node.EVENT] > 0.5
+                                    merge = step + 1 < n_steps and sched[j_ + 1, Node.EVENT] < 0.5
                                     hertz_zone_wear(N, S, nr, cols, b, scratch, wprof, wgrid, wpar, wacc, geo_l,
-                                                    roll_speed, dt)
+                                                    roll_speed, dt, first, merge, dt_next)
                     q += (dt / RK4.b_denominator) * sq
                     v += (dt / RK4.b_denominator) * sv
                 for j in ti.static(range(ndof)):

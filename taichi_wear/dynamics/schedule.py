@@ -65,4 +65,9 @@ def step_schedule(steps_per_period: int, events=()) -> np.ndarray:
     phase = np.unique(np.r_[nodes, extra])
     phase = phase[np.r_[True, np.diff(phase) > MERGE]]
     phase[0], phase[-1] = 0.0, 1.0
-    return Node.pack(phase=phase, cos=np.cos(2 * np.pi * phase), sin=np.sin(2 * np.pi * phase))
+    # the nodes an event sits on (the period's two ends are one instant, modulo the period)
+    event = np.zeros(len(phase))
+    for phi in ev:
+        gap = np.abs(phase - phi)
+        event[np.minimum(gap, 1.0 - gap) <= MERGE] = 1.0
+    return Node.pack(phase=phase, cos=np.cos(2 * np.pi * phase), sin=np.sin(2 * np.pi * phase), event=event)
