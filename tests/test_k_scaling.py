@@ -79,8 +79,9 @@ def test_milestones_scale_with_k():
 
 
 def test_running_past_the_cycle_limit_leaves_the_limit_untouched():
-    """With a k-free horizon the rows up to the cycle limit, and the life within it, are those
-    of a run that stops at the limit, bit for bit; the run goes on to Lambda_max / k."""
+    """With a k-free horizon the run goes on past the cycle limit to Lambda_max / k: its stages
+    before the limit are those of a run that stops there, bit for bit (that run's last stage is
+    cut at the limit; with the horizon the stages follow the wear alone)."""
     from dataclasses import replace
 
     stage = Stage.build(load_gearset("chen2023"))
@@ -90,8 +91,115 @@ def test_running_past_the_cycle_limit_leaves_the_limit_untouched():
     stop = run_coupled(stage, inputs, base)
     on = run_coupled(stage, inputs, replace(base, k_free_horizon_m2_per_N=1.5e4 * 3e-15))
     a, b = stages_frame(stop), stages_frame(on)
-    within = b[b["cycles"] <= 1.5e4 * (1 + 1e-12)]
-    pd.testing.assert_frame_equal(a.reset_index(drop=True), within.reset_index(drop=True), check_exact=True)
+    for i in range(2):
+        ai, bi = (f[f["sample"] == i].reset_index(drop=True) for f in (a, b))
+        before = ai[ai["cycles"] < 1.5e4 * (1 - 1e-12)]
+        assert len(before) >= 3
+        pd.testing.assert_frame_equal(before, bi.iloc[:len(before)], check_exact=True)
     assert np.isnan(stop.life_cycles[0]) and not np.isnan(on.life_cycles[0])  # the slow sample ends past the limit
     assert on.life_cycles[0] > 1.5e4
     assert stop.life_cycles[1] == on.life_cycles[1]  # the fast one ended within it, as before
+
+
+# a Saltelli design over k and friction, coarse: 4 x (2 + 2) samples in shards of 3 histories
+SALTELLI = """
+name = "shared"
+samples = 16
+seed = 5
+sampling = "saltelli"
+[gearset]
+name = "chen2023"
+[inputs.wear_coefficient_m2_per_N]
+distribution = "lognormal"
+median = 1.7e-15
+sigma = 0.3
+[inputs.friction_coefficient]
+distribution = "uniform"
+low = 0.1
+high = 0.2
+[life]
+wear_limit_m = 3e-6
+cycle_limit = 1.7e4
+[simulation]
+steps_per_period = 256
+n_profile = 41
+first_settle_periods = 3
+settle_periods = 1
+max_increment_m = 1e-6
+[outputs]
+profiles = true
+profile_decimation = 1
+milestones = [5e3, 1.5e4]
+[execution]
+batch_size = 3
+"""
+
+
+def _campaign_frames(res):
+    from taichi_wear.campaign import run as R
+
+    out = [[], [], []]
+    for i in range(len(R.shard_members(R.parse_spec(res)))):
+        for j, frame in enumerate(R.run_shard(res, i)[:3]):
+            out[j].append(frame)
+    keys = (["sample_id"], ["sample_id", "stage"], ["sample_id", "stage", "flank", "roll_m"])
+    return [pd.concat(f).sort_values(key, kind="stable").reset_index(drop=True) for f, key in zip(out, keys)]
+
+
+def test_samples_that_differ_in_k_alone_share_one_history_bit_for_bit(monkeypatch):
+    """A Saltelli design over (k, mu) repeats every row's friction once (AB_k keeps A's, AB_mu
+    B's), so its 16 samples are 8 histories (docs/model.md section 12); each sample reads its
+    answers from its history with its own k, and they are those of integrating every sample alone,
+    bit for bit: samples, stages and profiles."""
+    import tomllib
+
+    from taichi_wear.campaign import run as R
+    from taichi_wear.campaign.spec import parse_spec
+
+    res = R.resolved(parse_spec(tomllib.loads(SALTELLI)))
+    spec = parse_spec(res)
+    np.testing.assert_array_equal(R.histories(spec), np.r_[0:8, 0:8])
+    members = R.shard_members(spec)
+    assert [len(m) for m in members] == [6, 6, 4] and sorted(np.concatenate(members)) == list(range(16))
+    shared = _campaign_frames(res)
+    monkeypatch.setattr(R, "histories", lambda spec, design=None: np.arange(spec.samples))
+    alone = _campaign_frames(res)
+    assert len(R.shard_members(spec)) == 6
+    for a, b in zip(shared, alone):
+        pd.testing.assert_frame_equal(a, b, check_exact=True)
+    s = shared[0]
+    assert (~s["censored"]).sum() >= 4 and s["censored"].sum() >= 1  # both kinds of ends are checked
+    assert s["wear_max_sun_m_at_5000"].notna().all() and s["wear_max_sun_m_at_15000"].isna().any()
+
+
+def test_milestones_read_the_history_within_the_stage_error():
+    """A milestone read from the history (the wear interpolated linearly inside its stage, the
+    stage update's own law; the dynamic statistics between stage starts) is as close to a run
+    with an eighth of the stage, landed on the milestone, as stages landed on it are: measured
+    at 7e3 cycles (the running-in, where the rate changes fastest) the sun's wear of 1 um stages
+    is 4.5 % (read) and 6.3 % (landed) from the fine run, the s-p DTE std 0.0 and 0.5 %."""
+    from dataclasses import replace
+
+    from taichi_wear.campaign.histories import milestone_columns
+
+    stage = Stage.build(load_gearset("chen2023"))
+    k = np.array([1.3e-15, 2.2e-15])
+    inputs = SampleInputs.from_gearset(stage.gearset, 2, wear_coefficient_m2_per_N=k, friction_coefficient=0.14)
+    read = milestone_columns(run_coupled(stage, inputs, FAST), np.arange(2), k, (7e3,))
+
+    def landed(settings):
+        st = stages_frame(run_coupled(stage, inputs, replace(settings, milestones=(7e3,))))
+        return [st[(st["sample"] == b) & np.isclose(st["cycles"], 7e3, rtol=1e-12)].iloc[0] for b in range(2)]
+
+    coarse, fine = landed(FAST), landed(replace(FAST, max_increment_m=FAST.max_increment_m / 8))
+    for b in range(2):
+        ref = fine[b]["wear_max_sun_m"]
+        assert 0 < ref < FAST.wear_limit_m
+        # no further from the fine run than the landed stages, give or take 0.5 % of the wear
+        assert abs(read["wear_max_sun_m_at_7000"][b] - ref) <= abs(coarse[b]["wear_max_sun_m"] - ref) + 5e-3 * ref
+        # the dynamics: within 1 % of the fine run (twice the landed stages' largest error here)
+        for col in ("dte_sp_m_std", "loaded_stiffness_sp_mean_N_per_m"):
+            assert read[f"{col}_at_7000"][b] == pytest.approx(fine[b][col], rel=1e-2), col
+    # past the end of life: NaN
+    late = milestone_columns(run_coupled(stage, inputs, FAST), np.arange(2), k, (1e9,))
+    assert np.isnan(late["wear_max_sun_m_at_1000000000"]).all()

@@ -328,10 +328,12 @@ def _markdown(s: dict) -> str:
             o = sob[key]
             L.append(f"Sobol indices of {o['output']} (Saltelli design, n = {o['n']}, {c} % bootstrap intervals):\n")
             L.append("| input | first order | interval | total order | interval |\n|---|---|---|---|---|")
+            f3 = lambda x: "-" if x is None else f"{x:.3f}"  # noqa: E731  None: a degenerate bootstrap
             for i, name in enumerate(sob["inputs"]):
-                L.append(f"| {name} | {o['first_order'][i]:.3f} | {o['first_order_ci'][i][0]:.3f} - "
-                         f"{o['first_order_ci'][i][1]:.3f} | {o['total_order'][i]:.3f} | {o['total_order_ci'][i][0]:.3f} - "
-                         f"{o['total_order_ci'][i][1]:.3f} |")
+                lo1, hi1 = o["first_order_ci"][i]
+                lo2, hi2 = o["total_order_ci"][i]
+                L.append(f"| {name} | {f3(o['first_order'][i])} | {f3(lo1)} - {f3(hi1)} | "
+                         f"{f3(o['total_order'][i])} | {f3(lo2)} - {f3(hi2)} |")
             L.append("")
     sp = s["sensitivity"]["spearman"]
     if sp:

@@ -18,7 +18,6 @@ import hashlib
 import json
 import os
 import platform
-import re
 import shutil
 import time
 from pathlib import Path
@@ -27,7 +26,6 @@ import numpy as np
 import pandas as pd
 
 from ..errors import SpecError
-from ..geometry import FLANK_NAMES
 from .design import build_design, check_drawn_values
 from .spec import CampaignSpec, gearset_key, gearset_of, parse_spec
 
@@ -41,9 +39,21 @@ def spec_hash(res: dict) -> str:
     return hashlib.sha256(json.dumps(res, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def shard_bounds(spec: CampaignSpec) -> list[tuple[int, int]]:
-    B = spec.execution.batch_size
-    return [(s, min(s + B, spec.samples)) for s in range(0, spec.samples, B)]
+def histories(spec: CampaignSpec, design: pd.DataFrame | None = None) -> np.ndarray:
+    """[samples] the design row whose coupled history each sample reads (:mod:`.histories`: k is
+    an exact scale, so rows that differ in k alone share one)."""
+    from .histories import history_of
+
+    design = build_design(spec) if design is None else design
+    return history_of(design, list(spec.inputs), spec.life.cycle_limit, k_free_horizon(spec))
+
+
+def shard_members(spec: CampaignSpec, history: np.ndarray | None = None) -> list[np.ndarray]:
+    """The sample ids of every shard: ``execution.batch_size`` coupled histories each and the
+    samples that read them (:func:`taichi_wear.campaign.histories.shard_members`)."""
+    from .histories import shard_members as members
+
+    return members(histories(spec) if history is None else history, spec.execution.batch_size)
 
 
 def versions() -> dict:
@@ -70,8 +80,8 @@ def _settings(spec: CampaignSpec):
         first_settle_periods=sim.first_settle_periods, settle_periods=sim.settle_periods,
         record_periods=sim.record_periods, steps_per_period=sim.steps_per_period,
         stage_update=sim.stage_update,
-        milestones=tuple(m for m in spec.outputs.milestones if m < life.cycle_limit),
-        k_free_horizon_m2_per_N=k_free_horizon(spec))
+        # the stages follow the wear alone: milestones are read from the history (campaign.histories)
+        milestones=(), k_free_horizon_m2_per_N=k_free_horizon(spec))
 
 
 def k_free_horizon(spec: CampaignSpec) -> float | None:
@@ -130,73 +140,74 @@ def check_campaign(spec: CampaignSpec):
     return stage
 
 
-def _cycles_at(hist, cycles: float) -> np.ndarray:
-    """[B] the first stage start of each sample at or after ``cycles`` (the stages land on the
-    cycle limit), or its last cycle count if it never got there (diverged, out of stages)."""
-    c = np.array(hist.cycles)  # [stages, B]
-    reached = c >= cycles * (1 - 1e-12)
-    first = np.argmax(reached, axis=0)
-    return np.where(reached.any(0), c[first, np.arange(c.shape[1])], hist.end_cycles)
-
-
 def run_shard(resolved_spec: dict, shard: int, arch: str = "cpu", progress=None):
-    """Run shard ``shard``: (samples, stages, profiles or None, timings) DataFrames/dict."""
+    """Run shard ``shard``: (samples, stages, profiles or None, timings) DataFrames/dict.
+
+    The shard integrates its coupled histories once each, in k-free time, and every one of its
+    samples reads its answers from its history with its own wear coefficient
+    (:mod:`taichi_wear.campaign.histories`)."""
     from ..coupled.loop import profiles_frame, run_coupled, stages_frame
     from ..stage import SampleInputs
+    from .histories import milestone_columns
 
     spec = parse_spec(resolved_spec)
     stage = stage_of(spec)
-    lo, hi = shard_bounds(spec)[shard]
-    design = build_design(spec).iloc[lo:hi].reset_index(drop=True)
+    full = build_design(spec)
+    history = histories(spec, full)
+    ids = shard_members(spec, history)[shard]
+    design = full.iloc[ids].reset_index(drop=True)
+    heads = np.unique(history[ids])                  # the histories this shard integrates
+    rows = np.searchsorted(heads, history[ids])      # each sample's history
     B = len(design)
-    inputs = SampleInputs.from_gearset(stage.gearset, B, **{k: design[k].to_numpy() for k in spec.inputs})
-    timings: dict = {}
+    columns = lambda d: {k: d[k].to_numpy() for k in spec.inputs}  # noqa: E731
+    inputs = SampleInputs.from_gearset(stage.gearset, B, **columns(design))
+    timings: dict = {"histories": int(len(heads))}
     t0 = time.perf_counter()
     duty = spec.duty.cycle() if spec.duty is not None else None
-    hist = run_coupled(stage, inputs, _settings(spec), precision=spec.simulation.precision, arch=arch,
-                       progress=progress, timings=timings, duty=duty)
+    hist = run_coupled(stage, SampleInputs.from_gearset(stage.gearset, len(heads), **columns(full.iloc[heads])),
+                       _settings(spec), precision=spec.simulation.precision, arch=arch, progress=progress,
+                       timings=timings, duty=duty)
     timings["wall_s"] = time.perf_counter() - t0
+    k = inputs.wear_coefficient_m2_per_N
+    # a history in k-free time lam; a sample's cycles are lam / k, as in the loop (coupled.loop)
+    lam_end = hist.k_cycles[-1][rows]
+    eol = ~np.isnan(hist.life_cycles[rows])             # an end of life within the k-free end
+    end_cycles = lam_end / k
+    life = np.where(eol, end_cycles, np.nan)
     stages = stages_frame(hist)
-    stages.insert(0, "sample_id", design["sample_id"].to_numpy()[stages["sample"].to_numpy()])
-    stages = stages.drop(columns="sample")
+    per = pd.DataFrame({"sample_id": design["sample_id"].to_numpy(), "sample": rows, "_k": k})
+    stages = per.merge(stages, on="sample", how="inner", sort=False)
+    stages["cycles"] = stages["k_cycles_m2_per_N"] / stages["_k"]
+    stages = stages.sort_values(["stage", "sample_id"], kind="stable").drop(columns=["sample", "_k"])
+    stages = stages.reset_index(drop=True)
     samples = design.copy()
-    # a sample may run past the cycle limit to its k-free horizon; what it did within the limit is
-    # read at the stage start its stages landed on there (the end of today's run)
     limit = spec.life.cycle_limit
-    at_limit = _cycles_at(hist, limit)
-    eol = ~np.isnan(hist.life_cycles)                   # an end of life within the k-free horizon
-    failed = eol & (hist.life_cycles <= at_limit)       # ... within the cycle limit
-    samples["life_cycles"] = np.where(failed, hist.life_cycles, np.minimum(hist.end_cycles, at_limit))
+    failed = eol & (life <= limit)                      # ... within the cycle limit
+    samples["life_cycles"] = np.where(failed, life, np.minimum(end_cycles, limit))
     samples["life_hours"] = samples["life_cycles"] * duty.hours_per_cycle if duty is not None else \
         samples["life_cycles"] / (inputs.input_speed_rpm * 60.0)
     samples["censored"] = ~failed
-    samples["failure_mode"] = pd.array(np.where(failed, hist.failure_mode, "").astype(str), dtype="string")
-    k = inputs.wear_coefficient_m2_per_N
-    samples["k_life_m2_per_N"] = k * np.where(eol, hist.life_cycles, hist.end_cycles)  # Lambda = k x cycles
+    mode = hist.failure_mode[rows]
+    samples["failure_mode"] = pd.array(np.where(failed, mode, "").astype(str), dtype="string")
+    samples["k_life_m2_per_N"] = k * np.where(eol, life, end_cycles)  # Lambda = k x cycles
     samples["k_life_censored"] = ~eol
-    samples["k_life_failure_mode"] = pd.array(np.where(eol, hist.failure_mode, "").astype(str), dtype="string")
-    samples["status"] = pd.array(np.where(hist.diverged, "diverged", "ok"), dtype="string")
+    samples["k_life_failure_mode"] = pd.array(np.where(eol, mode, "").astype(str), dtype="string")
+    samples["status"] = pd.array(np.where(hist.diverged[rows], "diverged", "ok"), dtype="string")
     samples["stages"] = design["sample_id"].map(stages["sample_id"].value_counts()).fillna(0).astype(np.int64)
     # the planets' load sharing of the unworn set (docs/model.md section 13)
     first = stages[stages["stage"] == 0].drop_duplicates("sample_id").set_index("sample_id")
     samples["load_sharing_factor_sp_initial"] = design["sample_id"].map(first["load_sharing_factor_sp"]).to_numpy(float)
-    own = [c for c in stages.columns if re.fullmatch(r"wear_max_planet_(sun|ring)_side_p\d_m", c)]
-    for m in spec.outputs.milestones:
-        tag = f"{int(m)}" if float(m).is_integer() else f"{m:g}"
-        at = stages[np.isclose(stages["cycles"], m, rtol=1e-9)].drop_duplicates("sample_id").set_index("sample_id")
-        for col in [f"wear_max_{f}_m" for f in FLANK_NAMES] + own + ["dte_sp_m_std", "dte_rp_m_std",
-                                                                      "sun_velocity_x_m_per_s_std",
-                                                                      "loaded_stiffness_sp_mean_N_per_m",
-                                                                      "load_sharing_factor_sp"]:
-            samples[f"{col}_at_{tag}"] = design["sample_id"].map(at[col]).to_numpy(dtype=float) \
-                if len(at) else np.nan
+    for col, v in milestone_columns(hist, rows, k, spec.outputs.milestones).items():
+        samples[col] = v
     profiles = None
     if spec.outputs.profiles:
         profiles = profiles_frame(hist)
         keep = profiles.groupby(["sample", "stage", "flank"]).cumcount() % spec.outputs.profile_decimation == 0
-        profiles = profiles[keep].copy()
-        profiles.insert(0, "sample_id", design["sample_id"].to_numpy()[profiles["sample"].to_numpy()])
-        profiles = profiles.drop(columns="sample")
+        profiles = per.merge(profiles[keep], on="sample", how="inner", sort=False)
+        lam_stage = np.stack(hist.k_cycles)[profiles["stage"].to_numpy(), profiles["sample"].to_numpy()]
+        profiles["cycles"] = lam_stage / profiles["_k"].to_numpy()
+        profiles = profiles.sort_values(["stage", "sample_id"], kind="stable").drop(columns=["sample", "_k"])
+        profiles = profiles.reset_index(drop=True)
     return samples, stages, profiles, timings
 
 
@@ -238,7 +249,7 @@ class ResultSet:
             p.unlink()
         return stale
 
-    def verified_shards(self, res: dict, bounds: list[tuple[int, int]]) -> tuple[set[int], dict[int, str]]:
+    def verified_shards(self, res: dict, members: list[np.ndarray]) -> tuple[set[int], dict[int, str]]:
         """The finished shards whose files are readable and hold what they should (their
         sample ids, this spec, the stage and profile parts the outputs ask for), and the
         reason each other shard file was rejected; rejected shards' files are deleted so
@@ -249,21 +260,21 @@ class ResultSet:
         want = spec_hash(res)
         for i in sorted(self.done_shards()):
             try:
-                if i >= len(bounds):
+                if i >= len(members):
                     raise ValueError("shard index beyond the spec's shards")
-                lo, hi = bounds[i]
+                want_ids = members[i].tolist()
                 table = pq.read_table(self.shard_file(i))
                 meta = table.schema.metadata or {}
                 spec = json.loads(meta.get(b"taichi_wear_spec", b"null"))
                 if spec is None or spec_hash(spec) != want:
                     raise ValueError("written for another spec")
                 ids = table.column("sample_id").to_pylist()
-                if ids != list(range(lo, hi)):
-                    raise ValueError(f"holds samples {ids[:3]}... instead of {lo}..{hi - 1}")
+                if ids != want_ids:
+                    raise ValueError(f"holds samples {ids[:3]}... instead of {want_ids[:3]}...")
                 for kind, wanted in (("stages", res["outputs"]["stages"]), ("profiles", res["outputs"]["profiles"])):
                     if wanted:
                         part = pq.read_table(self.part_file(kind, i), columns=["sample_id"]).column("sample_id")
-                        if len(part) and not set(part.to_pylist()) <= set(range(lo, hi)):
+                        if len(part) and not set(part.to_pylist()) <= set(want_ids):
                             raise ValueError(f"{kind} part holds samples of another shard")
                 good.add(i)
             except (ValueError, KeyError, OSError) as exc:  # unreadable (ArrowInvalid is a ValueError) or inconsistent
@@ -398,7 +409,7 @@ def finish(rs: ResultSet, res: dict, spec_text: str, arch: str, shard_info: list
     from ..io import atomic_path, write_parquet
 
     spec = parse_spec(res)
-    n = len(shard_bounds(spec))
+    n = len(shard_members(spec))
     parts = [pd.read_parquet(rs.shard_file(i)) for i in range(n)]
     samples = pd.concat(parts, ignore_index=True).sort_values("sample_id", kind="stable").reset_index(drop=True)
     write_parquet(samples, rs.dir / "samples.parquet", _meta(res))
@@ -438,12 +449,14 @@ class Campaign:
 
         spec, rs, res = self.spec, self.rs, self.res
         rs.remove_temporaries()
-        bounds = shard_bounds(spec)
-        done, rejected = rs.verified_shards(res, bounds)
-        todo = [i for i in range(len(bounds)) if i not in done]
-        info = {i: {"shard": i, "samples": list(bounds[i]), "skipped": True} for i in done}
+        members = shard_members(spec)
+        size = [len(m) for m in members]
+        span = lambda i: [int(members[i][0]), int(members[i][-1]) + 1]  # noqa: E731  first and last + 1 sample id
+        done, rejected = rs.verified_shards(res, members)
+        todo = [i for i in range(len(members)) if i not in done]
+        info = {i: {"shard": i, "samples": span(i), "n_samples": size[i], "skipped": True} for i in done}
         t0 = time.perf_counter()
-        n_done = sum(hi - lo for i, (lo, hi) in enumerate(bounds) if i in done)
+        n_done = sum(size[i] for i in done)
         partial: dict[int, float] = {}
         limit = spec.life.cycle_limit
 
@@ -452,8 +465,7 @@ class Campaign:
                 progress(n_done + sum(partial.values()), None)
 
         def on_stage(i, cycles, active):
-            lo, hi = bounds[i]
-            partial[i] = float(np.mean(np.where(active, np.minimum(cycles / limit, 1.0), 1.0))) * (hi - lo)
+            partial[i] = float(np.mean(np.where(active, np.minimum(cycles / limit, 1.0), 1.0))) * size[i]
             report()
 
         if executor is None:
@@ -463,9 +475,9 @@ class Campaign:
         for i, (samples, stages, profiles, timings) in executor(res, todo, arch, on_stage):
             write_shard(rs, res, i, samples, stages, profiles)
             partial.pop(i, None)
-            n_done += bounds[i][1] - bounds[i][0]
-            info[i] = {"shard": i, "samples": list(bounds[i]), "file": str(rs.shard_file(i).relative_to(rs.dir)),
-                       **timings}
+            n_done += size[i]
+            info[i] = {"shard": i, "samples": span(i), "n_samples": size[i],
+                       "file": str(rs.shard_file(i).relative_to(rs.dir)), **timings}
             if i in rejected:
                 info[i]["recomputed_because"] = rejected[i]
             report()

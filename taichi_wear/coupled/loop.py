@@ -60,7 +60,7 @@ class WearSettings:
     wear_model: str = "improved"      # improved (paper), classic (peak pressure), integral (int k p |v| dt)
     cycle_limit: float = 8e4          # sun revolutions
     # k-free horizon Lambda_max [m^2/N x rev] (docs/model.md section 12): a sample runs until end of
-    # life or k N = Lambda_max, past the cycle limit (which its stages then land on); None: stop at the limit
+    # life or k N = Lambda_max, past the cycle limit; None: stop at the limit
     k_free_horizon_m2_per_N: float | None = None
     wear_limit_m: float | None = None  # stop a sample when any flank point reaches it
     # Resolution: chosen by the convergence study (docs/model.md section 10): within 0.2 % in life
@@ -240,11 +240,11 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
     passes = gs.n_planets * st.record_periods  # each flank point meets N planets per period
     own_passes = st.record_periods             # a planet's own flank point meets its sun and ring once
     # where each sample stops without an end of life [lam]: at the cycle limit, or with a k-free
-    # horizon Lambda_max at Lambda_max (section 12), the cycle limit then one more cut
+    # horizon Lambda_max at Lambda_max where that is later (section 12); the stages land on no
+    # cycle count but the milestones, so without milestones the history in lam does not depend on k
     end, cuts = k * st.cycle_limit, [k * ms for ms in sorted(st.milestones)]
     if st.k_free_horizon_m2_per_N is not None:
         end = np.maximum(end, st.k_free_horizon_m2_per_N)
-        cuts = [k * ms for ms in sorted(set(st.milestones) | {st.cycle_limit})]
     for i_stage in range(st.max_stages + 1):  # the wear stage (the planetary stage is ``stage``)
         # only the samples whose wear changed since the last stage (all at stage 0): finished
         # samples are no longer integrated, their rows are not kept (``_own_stages``)
@@ -267,9 +267,11 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
             else:
                 g.prob.set_tables(g.tables)
                 settle = st.settle_periods
+            # a sample that has just ended needs the statistics of its last state, not its wear rate
             g.res = g.prob.run(settle + st.record_periods, st.record_periods, st.steps_per_period,
                                deviation_m=flat(d_rows),
-                               samples=None if ran_rows.all() else ran_rows, wear_model=st.wear_model)
+                               samples=None if ran_rows.all() else ran_rows, wear_model=st.wear_model,
+                               integrals=g.rows(active))
             timings["stiffness_s"] += t1 - t0
             timings["dynamics_s"] += time.perf_counter() - t1
             if i_stage == 0:
@@ -320,7 +322,7 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
         with np.errstate(divide="ignore"):
             dL = np.where(rmax > 0, st.max_increment_m / rmax, np.inf)  # the stage length in lam
         dL = np.minimum(dL, end - lam)
-        for cut in cuts:  # land exactly on the next milestone (and on the cycle limit when running past it)
+        for cut in cuts:  # land exactly on the next milestone
             dL = np.where(lam < cut * (1 - 1e-12), np.minimum(dL, cut - lam), dL)
         ab2 = st.stage_update == "ab2" and prev_rate is not None
         r_stage = stage_rate(rate, prev_rate, dL, dL_prev) if ab2 else rate

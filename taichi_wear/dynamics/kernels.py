@@ -444,6 +444,7 @@ def integrator(real_name: str = "f64"):
         wacc: arr(4),                          # [B nr, 4, n_prof, WearIntegral] wear integrals
         scratch: arr(2),                       # [B, 2 x 2N S PairContact] pair contacts of a step's two ends (wear)
         todo: ti.types.ndarray(dtype=ti.i32, ndim=1),  # the samples to integrate (the others are left as they are)
+        integrate: ti.types.ndarray(dtype=ti.i32, ndim=1),  # [B] 1: add the sample's wear integrals (with wear)
     ):
         ndof = ti.static(3 * (N + 3))
         M = sched.shape[0] - 1
@@ -528,21 +529,23 @@ def integrator(real_name: str = "f64"):
                                 record(N, S, wear, b, r, rec, sched[j_, Node.COS], sched[j_, Node.SIN], 0.5 * dt,
                                        True, stats, harm, energy, series)
                                 if ti.static(wear):
-                                    keep_contacts(N, S, b, rec, scratch, 0)
+                                    if integrate[b] != 0:
+                                        keep_contacts(N, S, b, rec, scratch, 0)
                             else:
                                 record(N, S, wear, b, r, rec, sched[j_ + 1, Node.COS], sched[j_ + 1, Node.SIN],
                                        0.5 * dt, False, stats, harm, energy, series)
                                 if ti.static(wear):
-                                    keep_contacts(N, S, b, rec, scratch, 1)
-                                    # the next step's length (the schedule repeats every period)
-                                    j_n = j_ + 1
-                                    if j_n == M:
-                                        j_n = 0
-                                    dt_next = (sched[j_n + 1, Node.PHASE] - sched[j_n, Node.PHASE]) * period
-                                    first = step == record_from or sched[j_, Node.EVENT] > 0.5
-                                    merge = step + 1 < n_steps and sched[j_ + 1, Node.EVENT] < 0.5
-                                    hertz_zone_wear(N, S, nr, cols, b, scratch, wprof, wgrid, wpar, wacc, geo_l,
-                                                    roll_speed, dt, first, merge, dt_next)
+                                    if integrate[b] != 0:
+                                        keep_contacts(N, S, b, rec, scratch, 1)
+                                        # the next step's length (the schedule repeats every period)
+                                        j_n = j_ + 1
+                                        if j_n == M:
+                                            j_n = 0
+                                        dt_next = (sched[j_n + 1, Node.PHASE] - sched[j_n, Node.PHASE]) * period
+                                        first = step == record_from or sched[j_, Node.EVENT] > 0.5
+                                        merge = step + 1 < n_steps and sched[j_ + 1, Node.EVENT] < 0.5
+                                        hertz_zone_wear(N, S, nr, cols, b, scratch, wprof, wgrid, wpar, wacc, geo_l,
+                                                        roll_speed, dt, first, merge, dt_next)
                     q += (dt / RK4.b_denominator) * sq
                     v += (dt / RK4.b_denominator) * sv
                 for j in ti.static(range(ndof)):

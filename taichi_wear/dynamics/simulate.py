@@ -336,7 +336,8 @@ class DynamicsProblem:
     def run(self, n_periods: int, record_periods: int | None = None,
             steps_per_period: int = DEFAULT_STEPS_PER_PERIOD, series: bool = False,
             deviation_m: np.ndarray | None = None, samples: np.ndarray | None = None,
-            events: bool = True, wear_model: str | None = "improved") -> DynamicsResult:
+            events: bool = True, wear_model: str | None = "improved",
+            integrals: np.ndarray | None = None) -> DynamicsResult:
         """Integrate ``n_periods`` mesh periods, recording the last ``record_periods`` (0:
         integrate only, every statistic NaN).
 
@@ -354,7 +355,9 @@ class DynamicsProblem:
         integrals on the worn radii [B P, 4, n_prof, WearIntegral] (with P = N, row b N + n holds
         the planet flanks of planet n and row b N the sun's and the ring's, from every planet) (``wear.kernels.func_accumulate_flank``) over the two
         halves of every step, each with the contacts of its end; only those ``wear_model``
-        reads are added (``wear.archard.WEAR_INTEGRALS``), the others are zero (None: all).
+        reads are added (``wear.archard.WEAR_INTEGRALS``), the others are zero (None: all);
+        ``integrals`` (a boolean mask [B]) adds them for those samples only (the others' stay
+        zero: a finished sample's last state needs its statistics, not its wear).
         """
         from ..backend import cpu_threads
         from ..layouts import FlankGrid, HertzConst, Node, PairContact, WearIntegral
@@ -411,7 +414,8 @@ class DynamicsProblem:
             t0=self.t, period=period, n_steps=n_steps, record_from=record_from,
             n_workers=n_workers, nr=P, stats=stats, harm=harm, energy=energy, series=ser,
             wprof=c(wprof), wgrid=c(wgrid), wpar=c(wpar), wacc=wacc, scratch=scratch,
-            todo=np.ascontiguousarray(todo))
+            todo=np.ascontiguousarray(todo),
+            integrate=np.ones(B, np.int32) if integrals is None else np.ascontiguousarray(integrals, np.int32))
         t_start = self.t
         self.q, self.v = q.astype(float), v.astype(float)
         self.t = self.t + n_periods * period
