@@ -376,3 +376,41 @@ def test_ab2_stage_update_is_second_order():
     assert np.allclose(stage_rate(r1, r0, np.array([1e4]), dN_prev), 1.5 - 0.5 * 200 * 0.5 / 100, rtol=1e-14)
     assert np.all(stage_rate(r1, np.full((1, 4, 3), 4.0), np.array([1e4]), dN_prev) == 0.0)  # clipped: never shrinks
     assert stage_rate(r1, None, dN, None) is r1
+
+
+def test_planet_0_stands_for_every_planet_in_a_symmetric_set():
+    """Cyclic symmetry (docs/model.md section 10): in the steady response every planet's two
+    meshes put on the sun's, the ring's and the planet flanks what planet 0's put there, so
+    planet 0's integrals x N equal every planet's up to the unsymmetric remainder of the settling
+    transient, which decays (measured: 9e-3 of the largest value after 3 settling periods, 7e-5
+    after 20, 2e-7 after 40; the schedule, whose steps sit at other phases of each planet's
+    mesh, adds nothing measurable), so 1e-6 after 40.  A set whose sun bearing is not isotropic
+    is not cyclically symmetric."""
+    from taichi_wear.dynamics.simulate import DynamicsProblem, mesh_tables
+
+    gs = load_gearset("chen2023")
+    stage = Stage.build(gs)
+    rng = np.random.default_rng(3)
+    dev = np.zeros((1, 4, 161))
+    dev[0] = 2e-6 * rng.random((4, 161)) * np.linspace(1.0, 0.0, 161)  # a worn, uneven profile
+    inputs = SampleInputs.from_gearset(gs, 1, friction_coefficient=0.12)
+    force = stage.planet_load_N_per_Nm * inputs.input_torque_Nm
+    runs = []
+    for one in (False, True):
+        p = DynamicsProblem(stage, mesh_tables(stage, dev, contact_load_N=force), inputs)
+        p.run(40, 0, 512)
+        runs.append(p.run(1, 1, 512, deviation_m=dev, wear_model=None, one_planet=one).extras["wear_integrals"])
+    every, one = runs
+    for col in (WearIntegral.P_DT, WearIntegral.DT, WearIntegral.SLIDE_DT):
+        a, b = every[..., col], gs.n_planets * one[..., col]
+        assert a.max() > 0
+        np.testing.assert_allclose(b, a, rtol=0, atol=1e-6 * a.max(), err_msg=col.name)
+    assert not np.array_equal(every, gs.n_planets * one)  # they are computed apart
+    from dataclasses import replace
+
+    from taichi_wear.dynamics.model import build_model
+
+    m = build_model(stage)
+    k = m.bearing_k.copy()
+    k[0, 1] *= 2.0  # a sun bearing stiffer in y than in x
+    assert m.cyclically_symmetric and not replace(m, bearing_k=k).cyclically_symmetric

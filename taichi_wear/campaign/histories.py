@@ -110,26 +110,31 @@ def milestone_columns(hist, rows: np.ndarray, k: np.ndarray, milestones) -> dict
 
     lam = np.stack(hist.k_cycles)[:, rows]                      # [S, R]
     own = np.stack(_own_stages(hist))[:, rows]
-    prof = np.stack(hist.profiles_m)                            # [S, H, 4, n]
-    planets = np.stack(hist.planet_profiles_m) if hist.planet_profiles_m else None  # [S, H, N, 2, n]
     nb = hist.n_bins
+    R = len(rows)
     out = {}
     for m in milestones:
         tag = f"{int(m)}" if float(m).is_integer() else f"{m:g}"
         s, nxt, th, reached = _stage_index(lam, own, k * m)
-        w = th[:, None, None]
-        p = (1 - w) * prof[s, rows] + w * prof[nxt, rows]       # [R, 4, n]
         nan = lambda v: np.where(reached, v, np.nan)  # noqa: E731
-        for f, name in enumerate(FLANK_NAMES):
-            out[f"wear_max_{name}_m_at_{tag}"] = nan(p[:, f].max(-1))
-        if planets is not None:
-            wp = th[:, None, None, None]
-            q = (1 - wp) * planets[s, rows] + wp * planets[nxt, rows]  # [R, N, 2, n]
-            for n in range(q.shape[1]):
-                for j, f in enumerate(PLANET_FLANKS):
-                    out[f"wear_max_{FLANK_NAMES[f]}_p{n}_m_at_{tag}"] = nan(q[:, n, j].max(-1))
+        peaks = {}  # column: [R], filled stage by stage (one stage's profiles at a time: memory)
+        for i in np.unique(s):
+            at = np.flatnonzero(s == i)
+            w = th[at, None, None]
+            p = (1 - w) * hist.profiles_m[i][rows[at]] + w * np.stack([hist.profiles_m[j][h] for j, h in
+                                                                       zip(nxt[at], rows[at])])
+            for f, name in enumerate(FLANK_NAMES):
+                peaks.setdefault(f"wear_max_{name}_m_at_{tag}", np.empty(R))[at] = p[:, f].max(-1)
+            if hist.planet_profiles_m:  # every planet's own flanks [N, 2, n]
+                q = (1 - w[..., None]) * hist.planet_profiles_m[i][rows[at]] + w[..., None] * np.stack(
+                    [hist.planet_profiles_m[j][h] for j, h in zip(nxt[at], rows[at])])
+                for n in range(q.shape[1]):
+                    for jf, f in enumerate(PLANET_FLANKS):
+                        peaks.setdefault(f"wear_max_{FLANK_NAMES[f]}_p{n}_m_at_{tag}", np.empty(R))[at] = \
+                            q[:, n, jf].max(-1)
+        out.update({c: nan(v) for c, v in peaks.items()})
         for col in MILESTONE_DYNAMICS:
             v = np.stack([np.asarray(hist.rows[i][col], dtype=float)[rows * nb] for i in range(len(hist.rows))])
-            a, b = v[s, np.arange(len(rows))], v[nxt, np.arange(len(rows))]
+            a, b = v[s, np.arange(R)], v[nxt, np.arange(R)]
             out[f"{col}_at_{tag}"] = nan(a + th * (b - a))
     return out

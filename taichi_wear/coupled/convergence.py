@@ -36,9 +36,10 @@ def study_inputs(gs):
 
 
 def reference_settings(base: WearSettings) -> WearSettings:
-    """4x the flank points (4 n - 3, nesting the grid), 4x the steps, a quarter of the stage."""
+    """4x the flank points (4 n - 3, nesting the grid), 4x the steps, a quarter of the stage,
+    and every planet's wear integrals (``WearSettings.one_planet_integrals`` off)."""
     return replace(base, n_profile=4 * base.n_profile - 3, steps_per_period=4 * base.steps_per_period,
-                   max_increment_m=base.max_increment_m / 4)
+                   max_increment_m=base.max_increment_m / 4, one_planet_integrals=False)
 
 
 def refinements(base: WearSettings) -> dict[str, WearSettings]:

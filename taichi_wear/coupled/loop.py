@@ -67,9 +67,9 @@ class WearSettings:
     # and 1 % in the final profiles of a reference with 4x the points, 4x the steps and a quarter
     # of the stage at friction 0.05 ... 0.30.
     max_increment_m: float = 1e-6     # largest wear increment of any flank point per stage
-    n_profile: int = 641              # grid points per flank (spacing 15 um, a tenth of the Hertz half-width)
+    n_profile: int = 801              # grid points per flank (spacing 12 um, a twelfth of the Hertz half-width)
     first_settle_periods: int = 10    # from static equilibrium (the load-shaft mode decays in ~2 periods)
-    settle_periods: int = 2           # after each profile update (warm start)
+    settle_periods: int = 3           # after each profile update (warm start): 2 leave a beat of ~0.1 % in life
     record_periods: int = 1           # whole mesh periods recorded per stage (every slot sweeps the path once)
     steps_per_period: int = COUPLED_STEPS_PER_PERIOD
     max_stages: int = 1000
@@ -78,6 +78,9 @@ class WearSettings:
     dte_std_growth: float | None = None  # life ends when s-p DTE std exceeds this x its start
     runaway_displacement_m: float = 1e-3  # a sample moving this far has diverged
     stage_update: str = "ab2"         # wear across a stage: "euler" (rate of the stage start) or "ab2"
+    # a cyclically symmetric set without manufacturing errors takes the wear integrals of planet 0's
+    # meshes alone, which stand for every planet's (docs/model.md section 10); False: every planet's
+    one_planet_integrals: bool = True
 
     def __post_init__(self):
         if self.wear_model not in WEAR_MODELS:
@@ -237,7 +240,9 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
     diverged = np.zeros(B, dtype=bool)
     dte0 = None
     prev_rate, dL_prev = None, None  # the last stage's wear rate and length (stage_update = "ab2")
-    passes = gs.n_planets * st.record_periods  # each flank point meets N planets per period
+    # the wear integrals of planet 0 alone where they stand for all (DynamicsProblem.run, one_planet)
+    one_planet = st.one_planet_integrals and P == 1 and stage_model_symmetric(stage)
+    passes = (1 if one_planet else gs.n_planets) * st.record_periods  # each flank point meets N planets per period
     own_passes = st.record_periods             # a planet's own flank point meets its sun and ring once
     # where each sample stops without an end of life [lam]: at the cycle limit, or with a k-free
     # horizon Lambda_max at Lambda_max where that is later (section 12); the stages land on no
@@ -271,7 +276,7 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
             g.res = g.prob.run(settle + st.record_periods, st.record_periods, st.steps_per_period,
                                deviation_m=flat(d_rows),
                                samples=None if ran_rows.all() else ran_rows, wear_model=st.wear_model,
-                               integrals=g.rows(active))
+                               integrals=g.rows(active), one_planet=one_planet)
             timings["stiffness_s"] += t1 - t0
             timings["dynamics_s"] += time.perf_counter() - t1
             if i_stage == 0:
@@ -357,6 +362,14 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
     hist.failure_mode = mode
     hist.diverged = diverged
     return hist
+
+
+def stage_model_symmetric(stage: Stage) -> bool:
+    """Whether the stage's dynamic model is cyclically symmetric
+    (:attr:`taichi_wear.dynamics.model.PlanetaryModel.cyclically_symmetric`)."""
+    from ..dynamics.model import build_model
+
+    return build_model(stage).cyclically_symmetric
 
 
 def _wear_rate(integrals: np.ndarray, P: int, passes: float, own_passes: float, model: str) -> np.ndarray:

@@ -376,7 +376,7 @@ def integrator(real_name: str = "f64"):
     @ti.func
     def hertz_zone_wear(N: ti.template(), S: ti.template(), nr, cols: ti.template(), b, scratch: ti.template(),
                         wprof: ti.template(), wgrid: ti.template(), wpar: ti.template(), wacc: ti.template(), geo,
-                        roll_speed, dt, first, merge, dt_next):
+                        roll_speed, dt, first, merge, dt_next, mesh_step):
         """The exact Hertz-zone integrals (``wear.kernels.func_accumulate_pair``) of one step,
         node by node: each step boundary's contact holds from the midpoint of the step before it
         to the midpoint of the step after it, so that the intervals tile the time axis exactly
@@ -387,7 +387,8 @@ def integrator(real_name: str = "f64"):
         half that of its end.  Elsewhere (``merge``) the end's contact covers the end's whole
         interval, this step's second half and the next step's first half (``dt_next`` [s]
         long), in one pass over the zone's points instead of two; the next step then skips its
-        first half.  The candidate points of a zone are those within its exact reach
+        first half.  ``mesh_step`` 1: every planet's meshes; N: planet 0's alone, which stand
+        for all in a cyclically symmetric set (``DynamicsProblem.run``, ``one_planet``).  The candidate points of a zone are those within its exact reach
         (``func_accumulate_flank``).  The flanks of sample b are rows b nr ... b nr + nr - 1 of
         ``wprof`` and ``wacc``: with nr = N each planet's own in row b nr + n, the sun's and the
         ring's in row b nr (every planet adds to them); nr = 1: one row."""
@@ -399,7 +400,8 @@ def integrator(real_name: str = "f64"):
             end_centre = 0.25 * roll_speed * (3.0 * dt + dt_next)
             end_half = 0.25 * roll_speed * (dt + dt_next)
         inv_v = 1.0 / roll_speed
-        for k in range(2 * N * S):  # pair slot k = S m + i of mesh m
+        for j in range(2 * (N // mesh_step) * S):  # pair slot k = S m + i of mesh m = (j // S) mesh_step
+            k = (j // S) * mesh_step * S + j % S
             f_a, s_a, f_b, s_b = step_pair(N, S, b, k, scratch)
             at = ti.static(PairContact.size()) * k
             b1 = b * nr  # the central gear's row
@@ -445,6 +447,7 @@ def integrator(real_name: str = "f64"):
         scratch: arr(2),                       # [B, 2 x 2N S PairContact] pair contacts of a step's two ends (wear)
         todo: ti.types.ndarray(dtype=ti.i32, ndim=1),  # the samples to integrate (the others are left as they are)
         integrate: ti.types.ndarray(dtype=ti.i32, ndim=1),  # [B] 1: add the sample's wear integrals (with wear)
+        mesh_step: ti.i32,                     # wear integrals of every mesh (1) or of planet 0's (N)
     ):
         ndof = ti.static(3 * (N + 3))
         M = sched.shape[0] - 1
@@ -545,7 +548,7 @@ def integrator(real_name: str = "f64"):
                                         first = step == record_from or sched[j_, Node.EVENT] > 0.5
                                         merge = step + 1 < n_steps and sched[j_ + 1, Node.EVENT] < 0.5
                                         hertz_zone_wear(N, S, nr, cols, b, scratch, wprof, wgrid, wpar, wacc, geo_l,
-                                                        roll_speed, dt, first, merge, dt_next)
+                                                        roll_speed, dt, first, merge, dt_next, mesh_step)
                     q += (dt / RK4.b_denominator) * sq
                     v += (dt / RK4.b_denominator) * sv
                 for j in ti.static(range(ndof)):

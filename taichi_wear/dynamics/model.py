@@ -53,6 +53,17 @@ class PlanetaryModel:
     mesh_mass_kg: tuple[float, float]  # Eq. 16 equivalent masses of sp and rp meshes
 
     @property
+    def cyclically_symmetric(self) -> bool:
+        """Turning the set by one planet spacing 2 pi / N maps it onto itself: the planets are
+        equally spaced and alike (``psi_rad``) and every central body's bearing is isotropic
+        (the same stiffness and damping in x and y).  Then, with every planet's mesh tables
+        alike, the steady response of planet n is planet 0's delayed by its mesh phase
+        gamma_n (``simulate.mesh_phases``: the same on the sun and the ring, by the assembly
+        condition), and so is its contact history."""
+        return bool(np.array_equal(self.bearing_k[:, 0], self.bearing_k[:, 1])
+                    and np.array_equal(self.bearing_c[:, 0], self.bearing_c[:, 1]))
+
+    @property
     def ndof(self) -> int:
         return 3 * (self.n_planets + 3)
 

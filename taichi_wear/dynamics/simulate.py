@@ -87,7 +87,7 @@ class MeshTables:
         return (self.k_N_per_m * self.e_m).sum(-1) / self.k_N_per_m.sum(-1)
 
 
-RELIEF_TABLE_POINTS = 641  # flank points of an unworn relieved profile (the coupled loop's default grid)
+RELIEF_TABLE_POINTS = 641  # flank points of an unworn relieved profile (15 um: the relief kink to < 1 % of a base pitch, stiffness.report)
 
 
 def mesh_tables(stage: Stage, deviation_m: np.ndarray | None = None, n_table: int = DEFAULT_TABLE_POINTS,
@@ -337,7 +337,7 @@ class DynamicsProblem:
             steps_per_period: int = DEFAULT_STEPS_PER_PERIOD, series: bool = False,
             deviation_m: np.ndarray | None = None, samples: np.ndarray | None = None,
             events: bool = True, wear_model: str | None = "improved",
-            integrals: np.ndarray | None = None) -> DynamicsResult:
+            integrals: np.ndarray | None = None, one_planet: bool = False) -> DynamicsResult:
         """Integrate ``n_periods`` mesh periods, recording the last ``record_periods`` (0:
         integrate only, every statistic NaN).
 
@@ -358,6 +358,11 @@ class DynamicsProblem:
         reads are added (``wear.archard.WEAR_INTEGRALS``), the others are zero (None: all);
         ``integrals`` (a boolean mask [B]) adds them for those samples only (the others' stay
         zero: a finished sample's last state needs its statistics, not its wear).
+        ``one_planet``: the integrals of planet 0's two meshes alone, which stand for every
+        planet's in a cyclically symmetric set (``PlanetaryModel.cyclically_symmetric``, one
+        table row per sample): its steady response is the same for every planet, shifted by the
+        planet's mesh phase, so a whole period of it gives every planet the same integrals
+        (docs/model.md section 10).
         """
         from ..backend import cpu_threads
         from ..layouts import FlankGrid, HertzConst, Node, PairContact, WearIntegral
@@ -385,6 +390,8 @@ class DynamicsProblem:
         v = np.ascontiguousarray(self.v, dt_)
         P = self.tables.planets
         with_wear = deviation_m is not None
+        if one_planet and (P != 1 or not m.cyclically_symmetric):
+            raise ValueError("one_planet needs a cyclically symmetric set with one table row per sample")
         if with_wear:  # P rows per sample (MeshTables.planets): row b P + n the flanks planet n meets
             wprof = np.ascontiguousarray(deviation_m, dt_)
             if wprof.shape[0] != B * P:
@@ -415,7 +422,8 @@ class DynamicsProblem:
             n_workers=n_workers, nr=P, stats=stats, harm=harm, energy=energy, series=ser,
             wprof=c(wprof), wgrid=c(wgrid), wpar=c(wpar), wacc=wacc, scratch=scratch,
             todo=np.ascontiguousarray(todo),
-            integrate=np.ones(B, np.int32) if integrals is None else np.ascontiguousarray(integrals, np.int32))
+            integrate=np.ones(B, np.int32) if integrals is None else np.ascontiguousarray(integrals, np.int32),
+            mesh_step=N if one_planet else 1)
         t_start = self.t
         self.q, self.v = q.astype(float), v.astype(float)
         self.t = self.t + n_periods * period
