@@ -624,7 +624,8 @@ def campaign(
     out: Path = typer.Option(Path("results"), help="Output root; the result set goes to OUT/<name>/."),
     arch: Arch = typer.Option(Arch.cpu, help="Taichi backend."),
     batch_size: Optional[int] = typer.Option(None, callback=ranged(L.BATCH_SIZE), help=_range_help(
-        "Samples per shard (one batched Taichi run each).", L.BATCH_SIZE)),
+        "Coupled histories per shard (one batched Taichi run each; samples that differ in the wear "
+        "coefficient alone share one).", L.BATCH_SIZE)),
     resume: bool = typer.Option(False, help="Finish an interrupted campaign, recomputing missing or damaged shards."),
     overwrite: bool = typer.Option(False, help="Replace an existing result set of this name."),
     scheduler: Optional[str] = typer.Option(None, help="Run shards on a Dask scheduler, tcp://HOST:PORT."),
@@ -694,7 +695,7 @@ def update(
     seed: int = typer.Option(_SMC.seed, callback=ranged(L.SEED), help="Seed of resampling and proposals."),
     arch: Arch = typer.Option(Arch.cpu, help="Taichi backend."),
     batch_size: Optional[int] = typer.Option(None, callback=ranged(L.BATCH_SIZE), help=_range_help(
-        "Samples per shard of the refinement rounds (default: the prior's).", L.BATCH_SIZE)),
+        "Coupled histories per shard of the refinement rounds (default: the prior's).", L.BATCH_SIZE)),
     resume: bool = typer.Option(False, help="Finish an interrupted update."),
     overwrite: bool = typer.Option(False, help="Replace an existing posterior of this name."),
     as_json: bool = typer.Option(False, "--json", help="Print the manifest as one JSON object on stdout."),

@@ -44,19 +44,14 @@ MILESTONE_DYNAMICS = ("dte_sp_m_std", "dte_rp_m_std", "sun_velocity_x_m_per_s_st
                       "load_sharing_factor_sp")
 
 
-def k_free_end(k: np.ndarray, cycle_limit: float, horizon_m2_per_N: float | None) -> np.ndarray:
-    """[n] the k-free time [m^2/N x rev] at which a sample without an end of life stops: k x the
-    cycle limit, or the k-free horizon where that is later (``coupled.loop``)."""
-    end = np.asarray(k, dtype=float) * cycle_limit
-    return end if horizon_m2_per_N is None else np.maximum(end, horizon_m2_per_N)
-
-
 def history_of(design: pd.DataFrame, inputs: list[str], cycle_limit: float,
                horizon_m2_per_N: float | None) -> np.ndarray:
     """[n] for every design row, the first row whose coupled history it reads: the first row
     with the same value of every input but k and the same k-free end (:func:`k_free_end`);
     itself where there is none.  Without a k-free horizon the history ends at k x the cycle
     limit, and only rows with equal k share one (repeated rows)."""
+    from ..coupled.loop import k_free_end  # the loop's own end, so that the key cannot drift from it
+
     n = len(design)
     own = np.arange(n)
     if n == 0:
@@ -64,7 +59,7 @@ def history_of(design: pd.DataFrame, inputs: list[str], cycle_limit: float,
     k = design[K_INPUT].to_numpy(dtype=float) if K_INPUT in design.columns else np.ones(n)
     key = {c: design[c].to_numpy(dtype=float) for c in inputs if c != K_INPUT}
     key["_end"] = k_free_end(k, cycle_limit, horizon_m2_per_N)
-    group = pd.DataFrame(key).groupby(list(key), sort=False).ngroup().to_numpy()
+    group = pd.DataFrame(key).groupby(list(key), sort=False, dropna=False).ngroup().to_numpy()
     first = np.full(group.max() + 1, n)
     np.minimum.at(first, group, own)
     return first[group]
@@ -100,22 +95,25 @@ def _stage_index(lam: np.ndarray, own: np.ndarray, lam_m: np.ndarray):
     return s, nxt, np.clip(theta, 0.0, 1.0), reached
 
 
-def milestone_columns(hist, rows: np.ndarray, k: np.ndarray, milestones) -> dict:
+def milestone_columns(hist, rows: np.ndarray, k: np.ndarray, milestones, cycle_limit: float = np.inf) -> dict:
     """{column: [R]} the state at every milestone [cycles] of each row (history ``rows[r]`` of
     ``hist``, wear coefficient ``k[r]``): the maxima of the wear profile interpolated linearly in
-    the k-free time (the stage update's own law), with planets of their own each planet's, and
-    the stage statistics of :data:`MILESTONE_DYNAMICS` interpolated between stage starts; NaN
-    where the row's life ended before the milestone."""
+    the k-free time (the stage update's own law), with planets of their own each planet's (and
+    the planet flanks' maxima the largest of theirs), and the stage statistics of
+    :data:`MILESTONE_DYNAMICS` interpolated between stage starts; NaN where the row's life ended
+    before the milestone or the milestone lies beyond ``cycle_limit``."""
     from ..coupled.loop import _own_stages
 
     lam = np.stack(hist.k_cycles)[:, rows]                      # [S, R]
     own = np.stack(_own_stages(hist))[:, rows]
     nb = hist.n_bins
     R = len(rows)
+    dyn = {col: np.stack([np.asarray(r[col], dtype=float)[rows * nb] for r in hist.rows]) for col in MILESTONE_DYNAMICS}
     out = {}
     for m in milestones:
         tag = f"{int(m)}" if float(m).is_integer() else f"{m:g}"
         s, nxt, th, reached = _stage_index(lam, own, k * m)
+        reached &= m <= cycle_limit * (1 + 1e-12)
         nan = lambda v: np.where(reached, v, np.nan)  # noqa: E731
         peaks = {}  # column: [R], filled stage by stage (one stage's profiles at a time: memory)
         for i in np.unique(s):
@@ -132,9 +130,13 @@ def milestone_columns(hist, rows: np.ndarray, k: np.ndarray, milestones) -> dict
                     for jf, f in enumerate(PLANET_FLANKS):
                         peaks.setdefault(f"wear_max_{FLANK_NAMES[f]}_p{n}_m_at_{tag}", np.empty(R))[at] = \
                             q[:, n, jf].max(-1)
+        if hist.planet_profiles_m:  # a planet flank's maximum: the largest of the planets' own
+            for f in PLANET_FLANKS:
+                own_cols = [peaks[c] for c in peaks if c.startswith(f"wear_max_{FLANK_NAMES[f]}_p")]
+                peaks[f"wear_max_{FLANK_NAMES[f]}_m_at_{tag}"] = np.max(own_cols, axis=0)
         out.update({c: nan(v) for c, v in peaks.items()})
-        for col in MILESTONE_DYNAMICS:
-            v = np.stack([np.asarray(hist.rows[i][col], dtype=float)[rows * nb] for i in range(len(hist.rows))])
+        for col, v in dyn.items():
             a, b = v[s, np.arange(R)], v[nxt, np.arange(R)]
-            out[f"{col}_at_{tag}"] = nan(a + th * (b - a))
+            # at a stage start exactly, its own value (the next stage's may be NaN: a divergence)
+            out[f"{col}_at_{tag}"] = nan(np.where(th == 0.0, a, np.where(th == 1.0, b, a + th * (b - a))))
     return out

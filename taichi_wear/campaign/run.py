@@ -182,7 +182,7 @@ def run_shard(resolved_spec: dict, shard: int, arch: str = "cpu", progress=None)
     stages = stages.reset_index(drop=True)
     samples = design.copy()
     limit = spec.life.cycle_limit
-    failed = eol & (life <= limit)                      # ... within the cycle limit
+    failed = eol & (life <= limit * (1 + 1e-12))        # ... within the cycle limit (to rounding)
     samples["life_cycles"] = np.where(failed, life, np.minimum(end_cycles, limit))
     samples["life_hours"] = samples["life_cycles"] * duty.hours_per_cycle if duty is not None else \
         samples["life_cycles"] / (inputs.input_speed_rpm * 60.0)
@@ -197,7 +197,7 @@ def run_shard(resolved_spec: dict, shard: int, arch: str = "cpu", progress=None)
     # the planets' load sharing of the unworn set (docs/model.md section 13)
     first = stages[stages["stage"] == 0].drop_duplicates("sample_id").set_index("sample_id")
     samples["load_sharing_factor_sp_initial"] = design["sample_id"].map(first["load_sharing_factor_sp"]).to_numpy(float)
-    for col, v in milestone_columns(hist, rows, k, spec.outputs.milestones).items():
+    for col, v in milestone_columns(hist, rows, k, spec.outputs.milestones, limit).items():
         samples[col] = v
     profiles = None
     if spec.outputs.profiles:

@@ -68,7 +68,7 @@ class WearSettings:
     # of the stage at friction 0.05 ... 0.30.
     max_increment_m: float = 1e-6     # largest wear increment of any flank point per stage
     n_profile: int = 801              # grid points per flank (spacing 12 um, a twelfth of the Hertz half-width)
-    first_settle_periods: int = 10    # from static equilibrium (the load-shaft mode decays in ~2 periods)
+    first_settle_periods: int = 6     # from static equilibrium: 10 or 21 move life by < 0.02 % (docs/model.md section 10)
     settle_periods: int = 3           # after each profile update (warm start): 2 leave a beat of ~0.1 % in life
     record_periods: int = 1           # whole mesh periods recorded per stage (every slot sweeps the path once)
     steps_per_period: int = COUPLED_STEPS_PER_PERIOD
@@ -247,9 +247,7 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
     # where each sample stops without an end of life [lam]: at the cycle limit, or with a k-free
     # horizon Lambda_max at Lambda_max where that is later (section 12); the stages land on no
     # cycle count but the milestones, so without milestones the history in lam does not depend on k
-    end, cuts = k * st.cycle_limit, [k * ms for ms in sorted(st.milestones)]
-    if st.k_free_horizon_m2_per_N is not None:
-        end = np.maximum(end, st.k_free_horizon_m2_per_N)
+    end, cuts = k_free_end(k, st.cycle_limit, st.k_free_horizon_m2_per_N), [k * ms for ms in sorted(st.milestones)]
     for i_stage in range(st.max_stages + 1):  # the wear stage (the planetary stage is ``stage``)
         # only the samples whose wear changed since the last stage (all at stage 0): finished
         # samples are no longer integrated, their rows are not kept (``_own_stages``)
@@ -364,6 +362,13 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
     return hist
 
 
+def k_free_end(k: np.ndarray, cycle_limit: float, horizon_m2_per_N: float | None) -> np.ndarray:
+    """[n] the k-free time [m^2/N x rev] at which a sample without an end of life stops: k x the
+    cycle limit, or the k-free horizon where that is later (docs/model.md section 12)."""
+    end = np.asarray(k, dtype=float) * cycle_limit
+    return end if horizon_m2_per_N is None else np.maximum(end, horizon_m2_per_N)
+
+
 def stage_model_symmetric(stage: Stage) -> bool:
     """Whether the stage's dynamic model is cyclically symmetric
     (:attr:`taichi_wear.dynamics.model.PlanetaryModel.cyclically_symmetric`)."""
@@ -417,7 +422,7 @@ def _own_stages(hist: WearHistory) -> list[np.ndarray]:
     wear increment.  A batch goes on until its last sample is done; the stages after a
     sample's own end are not integrated for it (NaN statistics) and are left out."""
     keep = [np.ones(len(hist.cycles[0]), dtype=bool)]
-    for prev, cur in zip(hist.cycles, hist.cycles[1:]):
+    for prev, cur in zip(hist.k_cycles, hist.k_cycles[1:]):  # in k-free time: the same for every k
         keep.append(cur > prev)
     return keep
 

@@ -55,8 +55,9 @@ class PlanetaryModel:
     @property
     def cyclically_symmetric(self) -> bool:
         """Turning the set by one planet spacing 2 pi / N maps it onto itself: the planets are
-        equally spaced and alike (``psi_rad``) and every central body's bearing is isotropic
-        (the same stiffness and damping in x and y).  Then, with every planet's mesh tables
+        equally spaced and alike (``psi_rad``, always), and every central body's bearing is
+        isotropic (the same stiffness and damping in x and y: what ``build_model`` makes today;
+        the check guards a bearing model that is not).  Then, with every planet's mesh tables
         alike, the steady response of planet n is planet 0's delayed by its mesh phase
         gamma_n (``simulate.mesh_phases``: the same on the sun and the ring, by the assembly
         condition), and so is its contact history."""

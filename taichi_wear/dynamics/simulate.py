@@ -10,7 +10,7 @@ import numpy as np
 
 from ..errors import SpecError
 from ..geometry import N_FLANKS
-from ..layouts import CosSin, Energy, Excitation, GeoScalar, MeshInfo, PairTable, SampleParam, Stat
+from ..layouts import CosSin, Energy, Excitation, GeoScalar, MeshInfo, Node, PairTable, SampleParam, Stat
 from ..stage import SampleInputs, Stage
 from .model import PlanetaryModel, build_model
 
@@ -327,7 +327,11 @@ class DynamicsProblem:
         from .schedule import event_phases, step_schedule
 
         if not events or not self.stage.involute:
-            return step_schedule(steps_per_period)
+            # uniform steps: a pair may enter inside any step, so no node merges the wear of its two
+            # sides (kernels.hertz_zone_wear): every node counts as an event
+            sched = step_schedule(steps_per_period)
+            sched[:, Node.EVENT] = 1.0
+            return sched
         speed = float(self.inputs.input_speed_rpm[0]) * 2 * np.pi / 60
         roll_speed = self.model.radius_sun_m * speed * (1 - 1 / self.model.gear_ratio)
         return step_schedule(steps_per_period, event_phases(self.tables.info, self.xi0, self.tables.pitch_roll_m,
@@ -353,8 +357,9 @@ class DynamicsProblem:
         rows per sample as the tables') the wear integrals of every flank point over the
         recorded periods are returned in ``extras["wear_integrals"]``: the exact Hertz-zone
         integrals on the worn radii [B P, 4, n_prof, WearIntegral] (with P = N, row b N + n holds
-        the planet flanks of planet n and row b N the sun's and the ring's, from every planet) (``wear.kernels.func_accumulate_flank``) over the two
-        halves of every step, each with the contacts of its end; only those ``wear_model``
+        the planet flanks of planet n and row b N the sun's and the ring's, from every planet) (``wear.kernels.func_accumulate_flank``), each
+        step boundary's contact over the interval from the midpoint before it to the midpoint
+        after it (``kernels.hertz_zone_wear``); only those ``wear_model``
         reads are added (``wear.archard.WEAR_INTEGRALS``), the others are zero (None: all);
         ``integrals`` (a boolean mask [B]) adds them for those samples only (the others' stay
         zero: a finished sample's last state needs its statistics, not its wear).
@@ -365,7 +370,7 @@ class DynamicsProblem:
         (docs/model.md section 10).
         """
         from ..backend import cpu_threads
-        from ..layouts import FlankGrid, HertzConst, Node, PairContact, WearIntegral
+        from ..layouts import FlankGrid, HertzConst, PairContact, WearIntegral
         from ..wear.archard import WEAR_INTEGRALS
         from .kernels import N_HARM, channel_names, integrator, n_channels
 
@@ -390,7 +395,7 @@ class DynamicsProblem:
         v = np.ascontiguousarray(self.v, dt_)
         P = self.tables.planets
         with_wear = deviation_m is not None
-        if one_planet and (P != 1 or not m.cyclically_symmetric):
+        if one_planet and (P != 1 or self.excite or not m.cyclically_symmetric):
             raise ValueError("one_planet needs a cyclically symmetric set with one table row per sample")
         if with_wear:  # P rows per sample (MeshTables.planets): row b P + n the flanks planet n meets
             wprof = np.ascontiguousarray(deviation_m, dt_)
