@@ -115,17 +115,20 @@ def milestone_columns(hist, rows: np.ndarray, k: np.ndarray, milestones, cycle_l
         s, nxt, th, reached = _stage_index(lam, own, k * m)
         reached &= m <= cycle_limit * (1 + 1e-12)
         nan = lambda v: np.where(reached, v, np.nan)  # noqa: E731
+        def between(per_stage, i, at):  # the profiles [len(at), ...] of rows ``at`` inside stage i
+            a = per_stage[i][rows[at]]
+            b = np.stack([per_stage[j][h] for j, h in zip(nxt[at], rows[at])])
+            w = th[at].reshape((-1,) + (1,) * (a.ndim - 1))
+            return (1 - w) * a + w * b
+
         peaks = {}  # column: [R], filled stage by stage (one stage's profiles at a time: memory)
         for i in np.unique(s):
             at = np.flatnonzero(s == i)
-            w = th[at, None, None]
-            p = (1 - w) * hist.profiles_m[i][rows[at]] + w * np.stack([hist.profiles_m[j][h] for j, h in
-                                                                       zip(nxt[at], rows[at])])
+            p = between(hist.profiles_m, i, at)                  # [len(at), 4, n]
             for f, name in enumerate(FLANK_NAMES):
                 peaks.setdefault(f"wear_max_{name}_m_at_{tag}", np.empty(R))[at] = p[:, f].max(-1)
             if hist.planet_profiles_m:  # every planet's own flanks [N, 2, n]
-                q = (1 - w[..., None]) * hist.planet_profiles_m[i][rows[at]] + w[..., None] * np.stack(
-                    [hist.planet_profiles_m[j][h] for j, h in zip(nxt[at], rows[at])])
+                q = between(hist.planet_profiles_m, i, at)
                 for n in range(q.shape[1]):
                     for jf, f in enumerate(PLANET_FLANKS):
                         peaks.setdefault(f"wear_max_{FLANK_NAMES[f]}_p{n}_m_at_{tag}", np.empty(R))[at] = \
