@@ -386,3 +386,24 @@ def diag_layout(n_planets: int, slots: int, wear: bool) -> DiagRow:
     n_mesh, n_slots = 2 * n_planets, (2 * n_planets * slots if wear else 0)
     return _stack(DiagRow, force=(n_mesh, 1), deflection=(n_mesh, 1), stiffness=(n_mesh, 1), friction_power=(1, 1),
                   damping_power=(1, 1), contacts=(n_slots, PairContact.size()))
+
+
+@dataclass(frozen=True)
+class RowAxis:
+    """Rows of a batch whose samples each own ``inner`` consecutive rows, sample-major:
+    row ``r = b * inner + j`` is entry j of sample b (a planet with flanks of its own, a duty bin)."""
+
+    inner: int
+
+    def of_samples(self, per_sample: np.ndarray) -> np.ndarray:
+        """[B inner, ...] each sample's value on every one of its rows."""
+        return per_sample if self.inner == 1 else np.repeat(per_sample, self.inner, axis=0)
+
+    def split(self, rows: np.ndarray) -> np.ndarray:
+        """[B, inner, ...] of [B inner, ...]."""
+        return rows.reshape((-1, self.inner) + rows.shape[1:])
+
+    @staticmethod
+    def join(a: np.ndarray) -> np.ndarray:
+        """[B inner, ...] of [B, inner, ...]."""
+        return a.reshape((-1,) + a.shape[2:])

@@ -142,6 +142,7 @@ class Stage:
     engagements_per_rev: np.ndarray | None   # [4] engagements of one flank per sun revolution (Eq. 19)
     planet_load_N_per_Nm: float | None       # nominal planet load per unit sun torque, 1 / (N r_bs) [N/(N m)]
     _per_grid: dict = field(default_factory=dict, repr=False)
+    _built: dict = field(default_factory=dict, repr=False)  # what the layers above derive once (:meth:`once`)
 
     @classmethod
     def build(cls, gs) -> "Stage":
@@ -157,6 +158,23 @@ class Stage:
                    hertz_constants(e_star, geo.face_width_m, geo.sp.line_of_action_m, geo.rp.line_of_action_m),
                    engagements_per_sun_revolution(gs.sun.teeth, gs.planet.teeth, gs.ring.teeth, gs.n_planets),
                    geo.nominal_planet_load_N(1.0))
+
+    def once(self, name: str, build):
+        """``build()`` the first time ``name`` is asked for, the same object after: the fixed parts
+        that the layers above this one derive from the stage (the lumped dynamic model,
+        ``dynamics.model.build_model``; the unworn mesh tables, ``dynamics.simulate.unworn_tables``),
+        built once per run without this layer importing theirs."""
+        if name not in self._built:
+            self._built[name] = build()
+        return self._built[name]
+
+    def planets_wear_apart(self, inputs: "SampleInputs") -> bool:
+        """Whether each planet has flanks, mesh tables and an excitation of its own: the one
+        decision, taken from the manufacturing errors (docs/model.md section 13).  The gear set's
+        errors (``gearset.Errors.any``) or per-sample pin inputs give a batch its pin arrays
+        (:meth:`SampleInputs.from_gearset`), and a batch with pin arrays wears planet by planet;
+        without errors every planet wears alike (the paper's assumption)."""
+        return inputs.has_pin_errors or self.gearset.errors.any
 
     @property
     def involute(self) -> bool:

@@ -57,6 +57,30 @@ def test_the_geometry_is_built_once_per_run(monkeypatch, tmp_path):
     assert len(samples) == 2 and len(calls) == 1
 
 
+@pytest.mark.slow  # > 4 s: a whole campaign of three shards
+def test_the_geometry_and_the_dynamic_model_are_built_once_per_campaign(monkeypatch, tmp_path):
+    """A campaign checks its stage once when it opens (check_campaign) and every shard it runs
+    in this process reuses that stage: the geometry and the lumped dynamic model are each built
+    once per run, however many shards and stages of wear (the RK4 stability check, every
+    shard's dynamics problem and the loop's symmetry test all read the stage's one model)."""
+    import taichi_wear.dynamics.model as model
+    from taichi_wear.campaign.run import run_campaign
+    from taichi_wear.campaign.spec import parse_spec
+
+    geometry, models = [], []
+    real_geo, real_model = PlanetaryGeometry.from_gearset.__func__, model._assemble
+    monkeypatch.setattr(PlanetaryGeometry, "from_gearset",
+                        classmethod(lambda cls, gs: geometry.append(1) or real_geo(cls, gs)))
+    monkeypatch.setattr(model, "_assemble", lambda stage: models.append(1) or real_model(stage))
+    spec = parse_spec({"name": "once", "samples": 3, "seed": 1, "life": {"wear_limit_m": 8e-6, "cycle_limit": 2e3},
+                       "simulation": {"n_profile": 21, "steps_per_period": 256, "first_settle_periods": 2},
+                       "execution": {"batch_size": 1},
+                       "inputs": {"friction_coefficient": {"distribution": "uniform", "low": 0.1, "high": 0.2}}})
+    manifest = run_campaign(spec, "", out_root=tmp_path)
+    assert len(manifest["shards"]) == 3  # three shards, one history each
+    assert len(geometry) == 1 and len(models) == 1, (len(geometry), len(models))
+
+
 def test_every_sampled_input_is_a_field_of_the_one_record():
     """A campaign may sample exactly the fields of SampleInputs but the speed, the per-planet
     pin errors by one input per planet and direction; the coupled loop reads sun_only and

@@ -158,11 +158,11 @@ def test_samples_that_differ_in_k_alone_share_one_history_bit_for_bit(monkeypatc
 
     res = R.resolved(parse_spec(tomllib.loads(SALTELLI)))
     spec = parse_spec(res)
-    np.testing.assert_array_equal(R.histories(spec), np.r_[0:8, 0:8])
+    np.testing.assert_array_equal(R.history_heads(spec), np.r_[0:8, 0:8])
     members = R.shard_members(spec)
     assert [len(m) for m in members] == [6, 6, 4] and sorted(np.concatenate(members)) == list(range(16))
     shared = _campaign_frames(res)
-    monkeypatch.setattr(R, "histories", lambda spec, design=None: np.arange(spec.samples))
+    monkeypatch.setattr(R, "history_heads", lambda spec, design=None: np.arange(spec.samples))
     alone = _campaign_frames(res)
     assert len(R.shard_members(spec)) == 6
     for a, b in zip(shared, alone):
@@ -173,19 +173,19 @@ def test_samples_that_differ_in_k_alone_share_one_history_bit_for_bit(monkeypatc
 
 
 def test_milestones_read_the_history_within_the_stage_error():
-    """A milestone read from the history (the wear interpolated linearly inside its stage, the
-    stage update's own law; the dynamic statistics between stage starts) is as close to a run
-    with an eighth of the stage, landed on the milestone, as stages landed on it are: measured
-    at 7e3 cycles (the running-in, where the rate changes fastest) the sun's wear of 1 um stages
-    is 4.5 % (read) and 6.3 % (landed) from the fine run, the s-p DTE std 0.0 and 0.5 %."""
+    """A milestone read from the stage rows (each recorded quantity interpolated linearly between
+    stage starts, the one reading rule of coupled/history.py) is as close to a run with an eighth
+    of the stage, landed on the milestone, as stages landed on it are: measured at 7e3 cycles (the
+    running-in, where the rate changes fastest)."""
     from dataclasses import replace
 
-    from taichi_wear.campaign.histories import milestone_columns
+    from taichi_wear.campaign.sharing import milestone_columns
 
     stage = Stage.build(load_gearset("chen2023"))
     k = np.array([1.3e-15, 2.2e-15])
     inputs = SampleInputs.from_gearset(stage.gearset, 2, wear_coefficient_m2_per_N=k, friction_coefficient=0.14)
-    read = milestone_columns(run_coupled(stage, inputs, FAST), np.arange(2), k, (7e3,))
+    rows = stages_frame(run_coupled(stage, inputs, FAST)).rename(columns={"sample": "sample_id"})
+    read = milestone_columns(rows, np.arange(2), (7e3,))
 
     def landed(settings):
         st = stages_frame(run_coupled(stage, inputs, replace(settings, milestones=(7e3,))))
@@ -201,5 +201,5 @@ def test_milestones_read_the_history_within_the_stage_error():
         for col in ("dte_sp_m_std", "loaded_stiffness_sp_mean_N_per_m"):
             assert read[f"{col}_at_7000"][b] == pytest.approx(fine[b][col], rel=1e-2), col
     # past the end of life: NaN
-    late = milestone_columns(run_coupled(stage, inputs, FAST), np.arange(2), k, (1e9,))
+    late = milestone_columns(rows, np.arange(2), (1e9,))
     assert np.isnan(late["wear_max_sun_m_at_1000000000"]).all()

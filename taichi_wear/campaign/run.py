@@ -14,6 +14,7 @@ Layout of ``OUT/<name>/``: ``samples.parquet``, ``stages/part-<shard>.parquet``,
 from __future__ import annotations
 
 import contextlib
+import functools
 import hashlib
 import json
 import os
@@ -39,10 +40,10 @@ def spec_hash(res: dict) -> str:
     return hashlib.sha256(json.dumps(res, sort_keys=True).encode()).hexdigest()[:16]
 
 
-def histories(spec: CampaignSpec, design: pd.DataFrame | None = None) -> np.ndarray:
-    """[samples] the design row whose coupled history each sample reads (:mod:`.histories`: k is
+def history_heads(spec: CampaignSpec, design: pd.DataFrame | None = None) -> np.ndarray:
+    """[samples] the design row whose coupled history each sample reads (:mod:`.sharing`: k is
     an exact scale, so rows that differ in k alone share one)."""
-    from .histories import history_of
+    from .sharing import history_of
 
     design = build_design(spec) if design is None else design
     return history_of(design, list(spec.inputs), spec.life.cycle_limit, k_free_horizon(spec))
@@ -50,10 +51,10 @@ def histories(spec: CampaignSpec, design: pd.DataFrame | None = None) -> np.ndar
 
 def shard_members(spec: CampaignSpec, history: np.ndarray | None = None) -> list[np.ndarray]:
     """The sample ids of every shard: ``execution.batch_size`` coupled histories each and the
-    samples that read them (:func:`taichi_wear.campaign.histories.shard_members`)."""
-    from .histories import shard_members as members
+    samples that read them (:func:`taichi_wear.campaign.sharing.shard_members`)."""
+    from .sharing import shard_members as members
 
-    return members(histories(spec) if history is None else history, spec.execution.batch_size)
+    return members(history_heads(spec) if history is None else history, spec.execution.batch_size)
 
 
 def versions() -> dict:
@@ -80,7 +81,7 @@ def _settings(spec: CampaignSpec):
         first_settle_periods=sim.first_settle_periods, settle_periods=sim.settle_periods,
         record_periods=sim.record_periods, steps_per_period=sim.steps_per_period,
         stage_update=sim.stage_update,
-        # the stages follow the wear alone: milestones are read from the history (campaign.histories)
+        # the stages follow the wear alone: milestones are read from the stage rows (campaign.sharing)
         milestones=(), k_free_horizon_m2_per_N=k_free_horizon(spec))
 
 
@@ -140,20 +141,25 @@ def check_campaign(spec: CampaignSpec):
     return stage
 
 
-def run_shard(resolved_spec: dict, shard: int, arch: str = "cpu", progress=None):
+def run_shard(resolved_spec: dict, shard: int, arch: str = "cpu", progress=None, stage=None):
     """Run shard ``shard``: (samples, stages, profiles or None, timings) DataFrames/dict.
+
+    ``stage``: the campaign's checked :class:`~taichi_wear.stage.Stage` (:func:`check_campaign`)
+    where the shard runs in the process that checked it, so the geometry and the dynamic model
+    are built once per run; None where it runs elsewhere (a Dask worker: a stage does not
+    travel between processes, and building one costs milliseconds), then built here.
 
     The shard integrates its coupled histories once each, in k-free time, and every one of its
     samples reads its answers from its history with its own wear coefficient
-    (:mod:`taichi_wear.campaign.histories`)."""
+    (:mod:`taichi_wear.campaign.sharing`)."""
     from ..coupled.loop import profiles_frame, run_coupled, stages_frame
     from ..stage import SampleInputs
-    from .histories import milestone_columns
+    from .sharing import milestone_columns
 
     spec = parse_spec(resolved_spec)
-    stage = stage_of(spec)
+    stage = stage_of(spec) if stage is None else stage
     full = build_design(spec)
-    history = histories(spec, full)
+    history = history_heads(spec, full)
     ids = shard_members(spec, history)[shard]
     design = full.iloc[ids].reset_index(drop=True)
     heads = np.unique(history[ids])                  # the histories this shard integrates
@@ -197,7 +203,7 @@ def run_shard(resolved_spec: dict, shard: int, arch: str = "cpu", progress=None)
     # the planets' load sharing of the unworn set (docs/model.md section 13)
     first = stages[stages["stage"] == 0].drop_duplicates("sample_id").set_index("sample_id")
     samples["load_sharing_factor_sp_initial"] = design["sample_id"].map(first["load_sharing_factor_sp"]).to_numpy(float)
-    for col, v in milestone_columns(hist, rows, k, spec.outputs.milestones, limit).items():
+    for col, v in milestone_columns(stages, samples["sample_id"].to_numpy(), spec.outputs.milestones, limit).items():
         samples[col] = v
     profiles = None
     if spec.outputs.profiles:
@@ -423,17 +429,18 @@ def finish(rs: ResultSet, res: dict, spec_text: str, arch: str, shard_info: list
     return manifest
 
 
-def _local_results(res: dict, todo: list[int], arch: str, on_stage):
-    """Run the shards one after another in this process."""
+def _local_results(res: dict, todo: list[int], arch: str, on_stage, stage=None):
+    """Run the shards one after another in this process, on the campaign's checked ``stage``."""
     for i in todo:
-        yield i, run_shard(res, i, arch, lambda st, c, a, i=i: on_stage(i, c, a))
+        yield i, run_shard(res, i, arch, lambda st, c, a, i=i: on_stage(i, c, a), stage=stage)
 
 
 class Campaign:
     """A prepared campaign whose result set this process holds the lock of."""
 
-    def __init__(self, spec: CampaignSpec, spec_text: str, rs: ResultSet, res: dict):
+    def __init__(self, spec: CampaignSpec, spec_text: str, rs: ResultSet, res: dict, stage=None):
         self.spec, self.spec_text, self.rs, self.res = spec, spec_text, rs, res
+        self.stage = stage  # the checked stage (check_campaign), reused by the shards run here
 
     def execute(self, arch: str = "cpu", progress=None, executor=None) -> dict:
         """Run the shards not finished yet and write samples.parquet and the manifest.
@@ -470,7 +477,7 @@ class Campaign:
 
         if executor is None:
             init(arch)
-            executor = _local_results
+            executor = functools.partial(_local_results, stage=self.stage)
         report()
         for i, (samples, stages, profiles, timings) in executor(res, todo, arch, on_stage):
             write_shard(rs, res, i, samples, stages, profiles)
@@ -495,10 +502,10 @@ def open_campaign(spec: CampaignSpec, spec_text: str, out_root="results", resume
     rs = ResultSet(_check_output_root(out_root), spec.name)
     if resume and overwrite:
         raise SpecError("resume", True, "cannot be combined with --overwrite")
-    check_campaign(spec)  # the physics, once, before anything is written
+    stage = check_campaign(spec)  # the physics, once, before anything is written
     with ResultSetLock(rs):
         rs, res = prepare(spec, spec_text, out_root, resume, overwrite, rs=rs)
-        yield Campaign(spec, spec_text, rs, res)
+        yield Campaign(spec, spec_text, rs, res, stage)
 
 
 def run_campaign(spec: CampaignSpec, spec_text: str, out_root="results", arch: str = "cpu",

@@ -18,15 +18,17 @@ them (docs/model.md section 13).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
 from ..choices import STAGE_UPDATES, WEAR_MODELS
-from ..geometry import FLANK_NAMES, N_FLANKS, PLANET_FLANKS, RING_FLANK, SUN_FLANK, PlanetaryGeometry
+from ..geometry import FLANK_NAMES, N_FLANKS, PLANET_FLANKS, RING_FLANK, SUN_FLANK
+from ..layouts import RowAxis
 from ..stage import SampleInputs, Stage
 from ..stiffness.load_sharing import solve_deflection
 from ..wear.archard import wear_per_pass
+from .history import WearHistory, profiles_frame, stages_frame  # noqa: F401  (the loop's record)
 
 
 # RK4 steps per mesh period of the coupled loop (the dynamics alone: simulate.DEFAULT_STEPS_PER_PERIOD):
@@ -89,29 +91,6 @@ class WearSettings:
             raise ValueError(f"stage_update = {self.stage_update!r}: must be one of {', '.join(STAGE_UPDATES)}")
 
 
-@dataclass
-class WearHistory:
-    """Everything a coupled run produced, batch axis second (stage first)."""
-
-    geometry: PlanetaryGeometry
-    flank_roll_m: np.ndarray           # [4, n_prof]
-    cycles: list = field(default_factory=list)     # per stage [B]
-    k_cycles: list = field(default_factory=list)   # per stage [B]: k x cycles [m^2/N x rev], the k-free time
-    profiles_m: list = field(default_factory=list)  # per stage [B, 4, n_prof], at the stage start (with
-                                                    # planets of their own: the most worn planet's planet flanks)
-    planet_profiles_m: list = field(default_factory=list)  # per stage [B, N, 2, n_prof] every planet's two
-                                                           # flanks when each wears on its own, else empty
-    rows: list = field(default_factory=list)       # per stage: dict of [B] arrays ([B x n_bins] with a duty cycle)
-    life_cycles: np.ndarray | None = None          # [B] cycles at the wear limit (nan: censored)
-    end_cycles: np.ndarray | None = None
-    failure_mode: np.ndarray | None = None         # [B] str: "" (censored), "wear_<flank>" ("_p<n>" for planet
-                                                   # n's own flank), "dte_growth"
-    diverged: np.ndarray | None = None             # [B] bool
-    n_bins: int = 1                                # duty bins: rows hold [B x n_bins] statistics, sample-major
-    relief_m: np.ndarray | None = None             # [B, 4, n_prof] profile modifications under the wear, or None
-    duty: object = None                            # the DutyCycle, or None (one operating point)
-
-
 def _stage_row(res, tables, geo, n_planets, force_N) -> dict:
     """Stage summary of every sample: stiffness, DTE, velocity, load sharing, ratio, harmonics;
     with a table per planet (``MeshTables.planets``) the stiffness statistics over all planets'
@@ -159,6 +138,7 @@ class _OperatingGroup:
         from dataclasses import replace
 
         self.bins, self.nj = bins, len(bins)
+        self.axis = RowAxis(self.nj)  # rows sample x bin of the group
         B = len(inputs)
         if duty is None:
             self.inputs, self.weights = inputs, None
@@ -172,7 +152,7 @@ class _OperatingGroup:
 
     def rows(self, per_sample: np.ndarray) -> np.ndarray:
         """A per-sample array repeated for every bin of the group."""
-        return per_sample if self.nj == 1 and self.weights is None else np.repeat(per_sample, self.nj, axis=0)
+        return self.axis.of_samples(per_sample)
 
 
 def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: WearSettings = WearSettings(),
@@ -226,7 +206,7 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
                        n_bins=n_bins, duty=duty, relief_m=relief)
     # flank rows per sample: with manufacturing errors every planet has its own two flanks (row n:
     # planet n's, with copies of the sun's and the ring's, which all planets wear), otherwise one
-    P = gs.n_planets if inputs.has_pin_errors or gs.errors.any else 1
+    P = gs.n_planets if stage.planets_wear_apart(inputs) else 1
     wear = np.zeros((B, P, N_FLANKS, st.n_profile))
     # the loop runs in k-normalised time lam = k N [m^2/N x rev] (docs/model.md section 12): the
     # wear rate per unit lam does not depend on k, so neither does the history in lam; k enters
@@ -250,14 +230,14 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
     end, cuts = k_free_end(k, st.cycle_limit, st.k_free_horizon_m2_per_N), [k * ms for ms in sorted(st.milestones)]
     for i_stage in range(st.max_stages + 1):  # the wear stage (the planetary stage is ``stage``)
         # only the samples whose wear changed since the last stage (all at stage 0): finished
-        # samples are no longer integrated, their rows are not kept (``_own_stages``)
+        # samples are no longer integrated, their rows are not kept (``WearHistory.own_stages``)
         ran = np.ones(B, dtype=bool) if i_stage == 0 else moved
         bad = np.zeros(B, dtype=bool)
         deviation = wear if relief is None else relief[:, None] + wear  # what contact sees: relief, then wear
         for g in groups:
             t0 = time.perf_counter()
             d_rows, ran_rows = g.rows(deviation), g.rows(ran)  # [B nj, P, 4, n]
-            flat = lambda d: d.reshape((-1,) + d.shape[2:])  # noqa: E731  rows b P + n (MeshTables.planets)
+            flat = RowAxis.join  # rows b P + n (MeshTables.planets)
             if g.tables is None or ran_rows.all():
                 g.tables = mesh_tables(stage, flat(d_rows), contact_load_N=g.force, planets=P)
             elif ran_rows.any():  # the tables of the samples that moved; the others' wear, hence tables, did not
@@ -282,7 +262,7 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
             excursion = np.abs(np.nan_to_num(g.prob.q - g.q_ref, nan=np.inf)).max(1)
             bad_rows = ran_rows & (~np.isfinite(g.prob.q).all(1) | ~np.isfinite(g.res.std).all(1)
                                    | (excursion > st.runaway_displacement_m))
-            bad |= bad_rows.reshape(B, g.nj).any(1)
+            bad |= g.axis.split(bad_rows).any(1)
         t2 = time.perf_counter()
         new_bad = bad & ~diverged
         diverged |= bad
@@ -299,7 +279,7 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
             if g.weights is None:
                 rate = r
             else:  # Sec. 6 with a duty cycle: the cycle-weighted sum of the bins' rates
-                r = r.reshape(B, g.nj, *r.shape[1:])
+                r = g.axis.split(r)
                 for jj, c in enumerate(g.weights):
                     rate = c * r[:, jj] if rate is None else rate + c * r[:, jj]
         rate = np.where(diverged[:, None, None, None], 0.0, rate)
@@ -371,7 +351,8 @@ def k_free_end(k: np.ndarray, cycle_limit: float, horizon_m2_per_N: float | None
 
 def stage_model_symmetric(stage: Stage) -> bool:
     """Whether the stage's dynamic model is cyclically symmetric
-    (:attr:`taichi_wear.dynamics.model.PlanetaryModel.cyclically_symmetric`)."""
+    (:attr:`taichi_wear.dynamics.model.PlanetaryModel.cyclically_symmetric`; the model is the
+    stage's own, built once)."""
     from ..dynamics.model import build_model
 
     return build_model(stage).cyclically_symmetric
@@ -383,7 +364,7 @@ def _wear_rate(integrals: np.ndarray, P: int, passes: float, own_passes: float, 
     flank over the ``passes`` of all planets; P = N, the sun's and the ring's likewise (row b N),
     each planet's own flanks over its ``own_passes`` (row b N + n), the sun's and the ring's
     copied to every planet's row."""
-    W = integrals.reshape((-1, P) + integrals.shape[1:])
+    W = RowAxis(P).split(integrals)
     if P == 1:
         return wear_per_pass(W, passes, model)
     out = np.empty(W.shape[:-1])
@@ -413,77 +394,5 @@ def _group_rows(groups, geo, n_planets, B: int, n_bins: int) -> dict:
     out = {}
     for g in groups:
         for key, v in _stage_row(g.res, g.tables, geo, n_planets, g.force).items():
-            out.setdefault(key, np.full((B, n_bins), np.nan))[:, g.bins] = np.asarray(v).reshape(B, g.nj)
+            out.setdefault(key, np.full((B, n_bins), np.nan))[:, g.bins] = g.axis.split(np.asarray(v))
     return {k: v.reshape(-1) for k, v in out.items()}
-
-
-def _own_stages(hist: WearHistory) -> list[np.ndarray]:
-    """Per stage, the samples whose own run includes it: stage 0 and every stage after a
-    wear increment.  A batch goes on until its last sample is done; the stages after a
-    sample's own end are not integrated for it (NaN statistics) and are left out."""
-    keep = [np.ones(len(hist.cycles[0]), dtype=bool)]
-    for prev, cur in zip(hist.k_cycles, hist.k_cycles[1:]):  # in k-free time: the same for every k
-        keep.append(cur > prev)
-    return keep
-
-
-def stages_frame(hist: WearHistory):
-    """One row per sample and stage: cycles, k-normalised cycles, wear per flank, and the stage
-    statistics."""
-    import pandas as pd
-
-    frames = []
-    nb = hist.n_bins
-    rep = (lambda a: a) if hist.duty is None else (lambda a: np.repeat(a, nb))
-    for s, (cyc, prof, row, keep) in enumerate(zip(hist.cycles, hist.profiles_m, hist.rows, _own_stages(hist))):
-        d = {"sample": rep(np.arange(len(cyc))), "stage": s}
-        if hist.duty is not None:
-            d["duty_bin"] = np.tile(np.arange(nb), len(cyc))
-        d["cycles"] = rep(cyc)
-        d["k_cycles_m2_per_N"] = rep(hist.k_cycles[s])  # k-normalised time (section 12)
-        for f, name in enumerate(FLANK_NAMES):
-            d[f"wear_max_{name}_m"] = rep(prof[:, f].max(-1))
-            d[f"wear_mean_{name}_m"] = rep(prof[:, f].mean(-1))
-        if hist.planet_profiles_m:  # every planet's own flanks (docs/model.md section 13)
-            own = hist.planet_profiles_m[s]  # [B, N, 2, n]
-            for n in range(own.shape[1]):
-                for j, f in enumerate(PLANET_FLANKS):
-                    d[f"wear_max_{FLANK_NAMES[f]}_p{n}_m"] = rep(own[:, n, j].max(-1))
-        d.update(row)
-        frames.append(pd.DataFrame(d)[rep(keep)])
-    return pd.concat(frames, ignore_index=True)
-
-
-def profiles_frame(hist: WearHistory):
-    """Wear depth along every flank at every stage: sample, stage, cycles, flank, roll_m,
-    radius_m, wear_m (and relief_m, when the gear set has profile modifications)."""
-    import pandas as pd
-
-    geo = hist.geometry
-    teeth = (geo.sun, geo.planet, geo.planet, geo.ring)
-    frames = []
-    for s, (cyc, prof, keep) in enumerate(zip(hist.cycles, hist.profiles_m, _own_stages(hist))):
-        idx = np.nonzero(keep)[0]
-        cyc, prof = cyc[idx], prof[idx]
-        B, _, n = prof.shape
-        for f, name in enumerate(FLANK_NAMES):
-            roll = hist.flank_roll_m[f]
-            d = {"sample": np.repeat(idx, n), "stage": s, "cycles": np.repeat(cyc, n),
-                 "flank": name, "roll_m": np.tile(roll, B),
-                 "radius_m": np.tile(np.hypot(teeth[f].base_radius_m, roll), B),
-                 "wear_m": prof[:, f].ravel()}
-            if hist.relief_m is not None:  # the profile modification under the wear
-                d["relief_m"] = hist.relief_m[idx, f].ravel()
-            frames.append(pd.DataFrame(d))
-        if hist.planet_profiles_m:  # every planet's own flanks, as flank "<flank>_p<n>"
-            own = hist.planet_profiles_m[s][idx]
-            for n in range(own.shape[1]):
-                for j, f in enumerate(PLANET_FLANKS):
-                    d = {"sample": np.repeat(idx, own.shape[-1]), "stage": s, "cycles": np.repeat(cyc, own.shape[-1]),
-                         "flank": f"{FLANK_NAMES[f]}_p{n}", "roll_m": np.tile(hist.flank_roll_m[f], B),
-                         "radius_m": np.tile(np.hypot(teeth[f].base_radius_m, hist.flank_roll_m[f]), B),
-                         "wear_m": own[:, n, j].ravel()}
-                    if hist.relief_m is not None:
-                        d["relief_m"] = hist.relief_m[idx, f].ravel()
-                    frames.append(pd.DataFrame(d))
-    return pd.concat(frames, ignore_index=True)

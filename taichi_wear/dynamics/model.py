@@ -247,7 +247,13 @@ def _bearing_damping(k, m, zeta):
 
 
 def build_model(stage) -> PlanetaryModel:
-    """The lumped model of an involute or lumped stage (:class:`taichi_wear.stage.Stage`)."""
+    """The lumped model of an involute or lumped stage (:class:`taichi_wear.stage.Stage`), built
+    once per stage (:meth:`~taichi_wear.stage.Stage.once`) and shared by every run on it."""
+    return stage.once("dynamic_model", lambda: _assemble(stage))
+
+
+def _assemble(stage) -> PlanetaryModel:
+    """The masses, bearings and mesh geometry of the lumped model (docs/model.md section 5)."""
     gs = stage.gearset
     N = gs.n_planets
     if not stage.involute:

@@ -10,7 +10,7 @@ import numpy as np
 
 from ..errors import SpecError
 from ..geometry import N_FLANKS
-from ..layouts import CosSin, Energy, Excitation, GeoScalar, MeshInfo, Node, PairTable, SampleParam, Stat
+from ..layouts import CosSin, Energy, Excitation, GeoScalar, MeshInfo, Node, PairTable, RowAxis, SampleParam, Stat
 from ..stage import SampleInputs, Stage
 from .model import PlanetaryModel, build_model
 
@@ -34,11 +34,16 @@ class MeshTables:
     # of sample b (its own flank deviation, docs/model.md section 13)
     planets: int = 1
 
+    @property
+    def rows(self) -> RowAxis:
+        """The table rows: sample x planet (``planets`` per sample)."""
+        return RowAxis(self.planets)
+
     def with_rows(self, rows, new: "MeshTables") -> "MeshTables":
         """These tables with the samples ``rows`` (a boolean mask) replaced by ``new``'s, which
         holds those samples in order (each sample's table depends on its own deviation only)."""
         k, e = self.k_N_per_m.copy(), self.e_m.copy()
-        rows = np.repeat(rows, self.planets)
+        rows = self.rows.of_samples(rows)
         k[rows], e[rows] = new.k_N_per_m, new.e_m
         return MeshTables(k, e, self.info, self.pitch_roll_m, self.planets)
 
@@ -46,13 +51,13 @@ class MeshTables:
         """[B, 2N, ...] of every mesh m (sp of planet m, rp of planet m - N) from per-row
         values [B P, 2, ...] of the two mesh types."""
         P = self.planets
-        v = values.reshape((-1, P) + values.shape[1:])
+        v = self.rows.split(values)
         planet = np.arange(n_planets) if P > 1 else np.zeros(n_planets, dtype=int)
         return np.concatenate([v[:, planet, 0], v[:, planet, 1]], axis=1)
 
     def per_sample(self, values: np.ndarray, how=np.mean) -> np.ndarray:
         """[B, ...] of per-row values [B P, ...], reduced over the planets by ``how``."""
-        return how(values.reshape((-1, self.planets) + values.shape[1:]), axis=1)
+        return how(self.rows.split(values), axis=1)
 
     def mean_mesh_stiffness_N_per_m(self) -> np.ndarray:
         """[B, 2] mean over a mesh period, (1/p_b) int k(rho) drho."""
@@ -129,7 +134,7 @@ def mesh_tables(stage: Stage, deviation_m: np.ndarray | None = None, n_table: in
     e_star = stage.effective_modulus_Pa
     load = np.broadcast_to(np.asarray(geo.nominal_planet_load_N(gs.operating.input_torque_Nm)
                                       if contact_load_N is None else contact_load_N, dtype=float), (B // planets,))
-    load = np.repeat(load, planets)
+    load = RowAxis(planets).of_samples(load)
     k = np.empty((B, 2, n_table))
     e = np.empty((B, 2, n_table))
     pitch = np.empty(2)
@@ -260,8 +265,8 @@ class DynamicsProblem:
         self._row_cs, self._row_scalars = m.mesh_row_parameters()
         # manufacturing errors (docs/model.md section 13): a displacement excitation of every mesh,
         # [B, 2N, Excitation]; a run without any has none (``excite`` False: the kernel adds nothing)
-        errors = getattr(gs, "errors", None)
-        self.excite = self.inputs.has_pin_errors or (errors is not None and errors.any)
+        errors = gs.errors
+        self.excite = stage.planets_wear_apart(self.inputs)
         if self.excite:
             zero = np.zeros((B, m.n_planets))
             self.excitation_m = m.mesh_excitation(

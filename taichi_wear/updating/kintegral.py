@@ -31,7 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from .likelihood import histories
+from ..coupled.history import K_CYCLES
+from .likelihood import sample_histories
 from .observations import Observations
 
 K = "wear_coefficient_m2_per_N"
@@ -87,17 +88,15 @@ def marginal_likelihood(stages: pd.DataFrame, samples: pd.DataFrame, obs: Observ
     lam_obs = grid.k[:, None] * obs.cycles[None, :]  # [G, J] the k-normalised cycles of each observation
     ids = samples["sample_id"].to_numpy()
 
-    def read(lam, vals, q, jq):  # [G, len(jq)] the quantity at k N_j, NaN past the history's end
-        x = lam_obs[:, jq]
-        v = np.interp(x, lam, vals[q])  # linear in lambda: exact for wear (section 11)
-        return np.where(x <= lam[-1] * (1 + 1e-12), v, np.nan)
+    def read(h, q, jq):  # [G, len(jq)] the quantity at k N_j, NaN past the history's end (coupled.history)
+        return h.at(q, lam_obs[:, jq], K_CYCLES)
 
     # two passes over the histories, [G, J] of one sample at a time: memory O(N G + G J), not O(N G J)
     ll = np.zeros((N, G))
     terms = np.zeros(N, dtype=np.int64)  # observations each sample's history covers
-    for i, by_q, lam, vals in histories(stages, ids, obs, time="k_cycles_m2_per_N"):
+    for i, by_q, h in sample_histories(stages, ids, obs, K_CYCLES):
         for q, jq in by_q.items():
-            r = (obs.value_si[jq] - read(lam, vals, q, jq)) / obs.std_si[jq]
+            r = (obs.value_si[jq] - read(h, q, jq)) / obs.std_si[jq]
             ll[i] += np.sum(-0.5 * r**2 - np.log(obs.std_si[jq]) - 0.5 * np.log(2 * np.pi), axis=-1)
             terms[i] += len(jq)
     ll[terms < J] = -np.inf  # no stage rows for an observation
@@ -115,10 +114,10 @@ def marginal_likelihood(stages: pd.DataFrame, samples: pd.DataFrame, obs: Observ
     log_l = np.where(finite, top + np.log(np.where(finite, total, 1.0)), -np.inf)
     cond = np.where(finite[:, None], w / np.where(finite, total, 1.0)[:, None], 0.0)
     predicted = np.full((N, J), np.nan)
-    for i, by_q, lam, vals in histories(stages, ids, obs, time="k_cycles_m2_per_N"):
+    for i, by_q, h in sample_histories(stages, ids, obs, K_CYCLES):
         if finite[i]:
             for q, jq in by_q.items():
-                predicted[i, jq] = cond[i] @ np.nan_to_num(read(lam, vals, q, jq))
+                predicted[i, jq] = cond[i] @ np.nan_to_num(read(h, q, jq))
     return Marginal(log_l, cond, predicted)
 
 

@@ -1,10 +1,11 @@
 """Likelihood weighting of a campaign's samples by observations, and the weighted
 statistics of a posterior (docs/model.md section 11).
 
-Each sample's stage history is interpolated at the observed cycles, linearly in cycles
-between its stage starts: exact for wear, whose increment across a stage is linear in
-cycles (Euler and AB2 stage updates alike, docs/model.md section 7), and accurate to the
-stage length squared for the dynamic statistics.  A sample whose life ended before the
+Each sample's stage rows are read at the observed cycles by the one reading rule of
+:mod:`taichi_wear.coupled.history` (the rule of the campaign's milestone columns too): linear
+in cycles between its stage starts, exact for the wear of a point, whose increment across a
+stage is linear in cycles (Euler and AB2 stage updates alike, docs/model.md section 7), and
+accurate to the stage length squared for the dynamic statistics.  A sample whose life ended before the
 gearbox was last known in service (``alive_at_cycles``), or that diverged, has likelihood
 zero: the gearbox that was measured was still running.
 """
@@ -15,45 +16,34 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from ..coupled.history import CYCLES, stage_histories
 from .observations import Observations
 
 CONFIDENCE = 0.9  # level of every interval, as in the life analysis
 
 
-def histories(stages: pd.DataFrame, sample_ids, obs: Observations, time: str = "cycles"):
-    """Each sample's stage history as the observations read it: yields (row of the sample in
-    ``sample_ids``, {quantity: observation indices j}, the history's ``time`` column [S],
-    {quantity: values [S]}), the rows of observation j's duty bin, sorted in time."""
-    pos = {int(s): i for i, s in enumerate(np.asarray(sample_ids))}
+def sample_histories(stages: pd.DataFrame, sample_ids, obs: Observations, axis: str = CYCLES):
+    """Each sample's stage rows as the observations read them: yields (row of the sample in
+    ``sample_ids``, {quantity: observation indices j}, its
+    :class:`~taichi_wear.coupled.history.StageHistory`), the rows of observation j's duty bin."""
     bins = np.asarray(obs.duty_bin)
     for b in np.unique(bins):
-        rows = stages if "duty_bin" not in stages else stages[stages["duty_bin"] == b]
         js = np.flatnonzero(bins == b)
         cols = sorted({obs.quantity[j] for j in js})
-        s = rows[["sample_id", time, *cols]].sort_values(["sample_id", time], kind="stable")
-        ids = s["sample_id"].to_numpy()
-        if not len(ids):
-            continue
-        starts = np.flatnonzero(np.r_[True, ids[1:] != ids[:-1]])
-        ends = np.r_[starts[1:], len(ids)]
-        t = s[time].to_numpy()
-        vals = {q: s[q].to_numpy(dtype=float) for q in cols}
         by_q = {q: js[np.array([obs.quantity[j] == q for j in js])] for q in cols}  # observations of each column
-        for a, e in zip(starts, ends):
-            i = pos.get(int(ids[a]))
-            if i is not None:
-                yield i, by_q, t[a:e], {q: v[a:e] for q, v in vals.items()}
+        for i, h in stage_histories(stages, sample_ids, cols, duty_bin=b, axes=(axis,)):
+            yield i, by_q, h
 
 
 def predict(stages: pd.DataFrame, sample_ids: np.ndarray, obs: Observations) -> np.ndarray:
-    """[N, J] the observed quantities of each sample at the observed cycles; NaN where the
-    sample's history ends before the observation (its life ended) or it has no rows.  With
-    a duty cycle, observation j reads the rows of its duty bin ``obs.duty_bin[j]``."""
+    """[N, J] the observed quantities of each sample at the observed cycles, by the reading rule
+    of :mod:`taichi_wear.coupled.history`; NaN where the sample's history ends before the
+    observation (its life ended) or it has no rows.  With a duty cycle, observation j reads the
+    rows of its duty bin ``obs.duty_bin[j]``."""
     out = np.full((len(sample_ids), len(obs.cycles)), np.nan)
-    for i, by_q, c, vals in histories(stages, sample_ids, obs):
+    for i, by_q, h in sample_histories(stages, sample_ids, obs):
         for q, jq in by_q.items():
-            reach = obs.cycles[jq] <= c[-1] * (1 + 1e-12)
-            out[i, jq[reach]] = np.interp(obs.cycles[jq[reach]], c, vals[q])
+            out[i, jq] = h.at(q, obs.cycles[jq])
     return out
 
 
