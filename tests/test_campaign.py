@@ -438,3 +438,38 @@ def test_help_lists_each_command_on_one_line():
     for line in listing:
         # a whole sentence, not cut short by the terminal listing
         assert line.split()[0] in names and line.rstrip().endswith(".") and not line.rstrip().endswith(".."), line
+
+
+@pytest.mark.slow  # > 4 s: two coupled histories with planets of their own
+def test_the_pins_campaign_spec_checks_draws_and_wears_each_planet_on_its_own(tmp_path):
+    """campaigns/table3_pins.toml itself: it passes the schema and the physics check, its design
+    draws every planet's pin error inside the +-25 um tolerance it states, every sample is a
+    history of its own (pin errors are no exact scale), and two of its samples, run at a coarse
+    resolution, wear planet by planet with a mesh load factor K_gamma > 1."""
+    import tomllib
+    from pathlib import Path
+
+    from taichi_wear.campaign.design import build_design
+    from taichi_wear.campaign.run import check_campaign, history_heads, resolved, run_shard
+    from taichi_wear.campaign.spec import load_spec, parse_spec
+
+    path = Path(__file__).parent.parent / "campaigns" / "table3_pins.toml"
+    spec, _ = load_spec(path)
+    check_campaign(spec)
+    design = build_design(spec)
+    pins = [f"pin_tangential_p{n}_m" for n in range(4)]
+    assert set(pins) <= set(design.columns)
+    assert (design[pins].abs() <= 25e-6).all().all() and (design[pins].std() > 10e-6).all()  # U(-25, 25) um: std 14.4
+    np.testing.assert_array_equal(history_heads(spec, design), np.arange(spec.samples))
+    data = tomllib.loads(path.read_text())
+    data["samples"] = 2
+    data["simulation"] = {"n_profile": 21, "steps_per_period": 256, "first_settle_periods": 2,
+                          "max_increment_m": 2e-6}
+    data["life"]["cycle_limit"] = 2e3
+    data["outputs"]["milestones"] = [1e3]
+    samples, stages, _, _ = run_shard(resolved(parse_spec(data)), 0)
+    assert (samples["status"] == "ok").all()
+    assert {f"wear_max_planet_sun_side_p{n}_m" for n in range(4)} <= set(stages.columns)
+    assert (samples["load_sharing_factor_sp_initial"] > 1.0 + 1e-3).all()  # unequal pins: unequal shares
+    own = samples[[f"wear_max_planet_sun_side_p{n}_m_at_1000" for n in range(4)]].to_numpy()
+    assert (own.max(1) > own.min(1) * (1 + 1e-3)).all()  # the planets wear apart

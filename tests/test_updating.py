@@ -446,3 +446,26 @@ def test_nothing_to_move_keeps_the_weights_and_says_so(rng):
 
     ref = refine(prior, space, never, SMCSettings(min_ess=200, particles=200))
     assert ref.steps == [] and "no sampled input can be moved" in ref.warnings[0]
+
+
+@pytest.mark.slow  # > 4 s: a prior campaign and an update with refinement rounds
+def test_update_on_a_prior_with_pin_errors(tmp_path):
+    """A prior whose planets wear apart (a sampled pin error on planet 1) updates like any
+    other: the observation is read by the one rule from the stage rows, the refinement rounds
+    re-run the pin input as a listed design, and the posterior reports it."""
+    text = PRIOR.replace("[life]", '[inputs.pin_tangential_p1_m]\ndistribution = "uniform"\nlow = -2e-5\n'
+                                   'high = 2e-5\n[life]')
+    spec = tmp_path / "prior.toml"
+    spec.write_text(text)
+    r = runner.invoke(app, ["campaign", str(spec), "--out", str(tmp_path / "out")])
+    assert r.exit_code == 0, r.output
+    samples = pd.read_parquet(tmp_path / "out" / "prior" / "samples.parquet")
+    assert "wear_max_planet_sun_side_p1_m_at_10000" in samples
+    obs = tmp_path / "obs.toml"
+    obs.write_text(OBS.format(value=float(samples["wear_max_sun_m_at_10000"].dropna().median() * 1e6)))
+    r = runner.invoke(app, ["update", str(tmp_path / "out" / "prior"), str(obs), *UPDATE_OPTS, "--json"])
+    assert r.exit_code == 0, r.output
+    m = json.loads(r.stdout)
+    post = m["inputs"]["pin_tangential_p1_m"]["posterior"]
+    assert -2e-5 <= post["interval"][0] <= post["median"] <= post["interval"][1] <= 2e-5
+    assert m["effective_sample_size"] > 1
