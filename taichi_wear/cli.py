@@ -812,6 +812,45 @@ def analyze(
     typer.echo((directory / "analysis.md").read_text())
 
 
+@app.command()
+@cli_errors
+def twin(
+    out: Path = typer.Option(Path("results/twin"), help="Directory of the study's campaigns, observations and posteriors."),
+    truths: int = typer.Option(32, callback=ranged(L.TWIN_TRUTHS), help=_range_help(
+        "Known gearboxes drawn from the prior, each observed and updated.", L.TWIN_TRUTHS)),
+    prior_samples: int = typer.Option(1024, callback=ranged(L.SAMPLES), help=_range_help(
+        "Samples of the prior campaign.", L.SAMPLES)),
+    particles: int = typer.Option(256, callback=ranged(L.PARTICLES), help=_range_help(
+        "Particles of every refinement round.", L.PARTICLES)),
+    min_ess: int = typer.Option(100, callback=ranged(L.MIN_ESS), help=_range_help(
+        "Effective sample size each posterior must reach.", L.MIN_ESS)),
+    seed: int = typer.Option(2026, callback=ranged(L.SEED), help="Seed of the prior, the truths and the noise."),
+    arch: Arch = typer.Option(Arch.cpu, help="Taichi backend."),
+    as_json: bool = JSON_OPT,
+):
+    """Twin experiments of update: does the posterior find a known gearbox?
+
+    Truths drawn from the prior, observed with noise (sun wear; s-p DTE std alone), each
+    updating the prior: coverage of the 90 % interval of k, narrowing, remaining-life error
+    (docs/model.md section 11).  Resumable: finished campaigns and posteriors are kept.
+
+    Example: taichi-wear twin --out results/twin
+    """
+    _check_out_dir(out, True, [])
+    from .updating.twin import run as run_twin
+
+    res = run_twin(out, truths, prior_samples, particles, min_ess, seed, arch.value,
+                   log=lambda line: typer.echo(line, err=True))
+    if as_json:
+        sys.stdout.write(json.dumps(res) + "\n")
+        return
+    for name, r in res["scenarios"].items():
+        typer.echo(f"{name}: coverage {r['covered']}/{r['n']} = {r['coverage']:.2f} (90 % CI {r['coverage_ci90'][0]:.2f}-"
+                   f"{r['coverage_ci90'][1]:.2f}); interval {r['width_ratio_median']:.1f}x narrower (min "
+                   f"{r['width_ratio_min']:.1f}x); remaining-life rms error {r['remaining_life_rms_error_posterior']:.4g}"
+                   f" vs prior {r['remaining_life_rms_error_prior']:.4g} cycles ({r['remaining_life_error_ratio']:.1f}x)")
+
+
 def main() -> None:  # pragma: no cover
     app()
 

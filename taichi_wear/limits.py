@@ -129,3 +129,4 @@ RELATIVE_STD = Range(0.0, 10.0, "a relative measurement error (1 = 100 % of the 
 MIN_ESS = Range(10, 1_000_000, "effective sample size the posterior must reach; under ~10 its intervals mean nothing")
 PARTICLES = Range(16, 1_000_000, "posterior samples of a refinement round; fewer cannot estimate a proposal covariance")
 MAX_ROUNDS = Range(1, 1000, "refinement rounds (one batched campaign each)")
+TWIN_TRUTHS = Range(1, 1000, "known gearboxes of a twin study, one update each (about 3 s each on 2 cores)")

@@ -469,3 +469,25 @@ def test_update_on_a_prior_with_pin_errors(tmp_path):
     post = m["inputs"]["pin_tangential_p1_m"]["posterior"]
     assert -2e-5 <= post["interval"][0] <= post["median"] <= post["interval"][1] <= 2e-5
     assert m["effective_sample_size"] > 1
+
+
+@pytest.mark.parametrize("option, value", [("--truths", "0"), ("--particles", "8"), ("--min-ess", "1"),
+                                           ("--prior-samples", "0")])
+def test_twin_refuses_values_out_of_range(tmp_path, option, value):
+    r = runner.invoke(app, ["twin", "--out", str(tmp_path / "twin"), option, value])
+    lines = [ln for ln in r.output.splitlines() if ln.strip()]
+    assert r.exit_code == 2 and len(lines) == 1 and option in lines[0] and value in lines[0], r.output
+    assert not (tmp_path / "twin").exists()
+
+
+@pytest.mark.slow  # > 4 s: two small campaigns and two updates
+def test_twin_study_runs_from_the_cli(tmp_path):
+    """The twin study as a command: one truth, a 16-sample prior; each scenario's truth is
+    counted once and its coverage is a fraction."""
+    r = runner.invoke(app, ["twin", "--out", str(tmp_path / "twin"), "--truths", "1", "--prior-samples", "16",
+                            "--particles", "16", "--min-ess", "10", "--json"])
+    assert r.exit_code == 0, r.output
+    res = json.loads(r.stdout)
+    assert res["truths"] == 1 and set(res["scenarios"]) == {"wear", "vibration"}
+    for s in res["scenarios"].values():
+        assert s["n"] == 1 and s["coverage"] in (0.0, 1.0)

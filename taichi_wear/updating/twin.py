@@ -17,14 +17,12 @@ The truth and the prior come from the same model, so the study checks the statis
 the physics; it runs at a coarse resolution (81 flank points, 256 steps per period, 2 um
 stages) to keep 2 x 32 updates within minutes on two cores.
 
-    python -m taichi_wear.updating.twin --out results/twin [--truths 32] [--json]
+    taichi-wear twin --out results/twin [--truths 32] [--json]
 """
 
 from __future__ import annotations
 
-import argparse
 import json
-import sys
 from pathlib import Path
 
 import numpy as np
@@ -139,30 +137,3 @@ def metrics(df: pd.DataFrame) -> dict:
             "remaining_life_rms_error_posterior": float(post_err), "remaining_life_rms_error_prior": float(prior_err),
             "remaining_life_error_ratio": float(prior_err / post_err), "remaining_life_n": int(len(e)),
             "rounds_mean": float(df["rounds"].mean()), "ess_min": float(df["ess"].min())}
-
-
-def main(argv=None) -> int:
-    p = argparse.ArgumentParser(description="Twin experiments of taichi-wear update (docs/model.md section 11).")
-    p.add_argument("--out", type=Path, default=Path("results/twin"))
-    p.add_argument("--truths", type=int, default=32)
-    p.add_argument("--prior-samples", type=int, default=1024)
-    p.add_argument("--particles", type=int, default=256)
-    p.add_argument("--min-ess", type=int, default=100)
-    p.add_argument("--seed", type=int, default=2026)
-    p.add_argument("--json", action="store_true")
-    a = p.parse_args(argv)
-    res = run(a.out, a.truths, a.prior_samples, a.particles, a.min_ess, a.seed,
-              log=lambda s: print(s, file=sys.stderr, flush=True))
-    if a.json:
-        print(json.dumps(res))
-        return 0
-    for name, r in res["scenarios"].items():
-        print(f"{name}: coverage {r['covered']}/{r['n']} = {r['coverage']:.2f} (90 % CI {r['coverage_ci90'][0]:.2f}-"
-              f"{r['coverage_ci90'][1]:.2f}); interval {r['width_ratio_median']:.1f}x narrower (min "
-              f"{r['width_ratio_min']:.1f}x); remaining-life rms error {r['remaining_life_rms_error_posterior']:.4g} "
-              f"vs prior {r['remaining_life_rms_error_prior']:.4g} cycles ({r['remaining_life_error_ratio']:.1f}x)")
-    return 0
-
-
-if __name__ == "__main__":
-    sys.exit(main())
