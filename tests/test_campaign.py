@@ -205,6 +205,11 @@ def test_analyze(reference_run):
     assert "note" in s["sensitivity"]["sobol"]  # not a Saltelli design
     md = (rs / "analysis.md").read_text()
     assert "Kaplan-Meier" in md and "B10" in md
+    # every sample its own history (friction differs in every row); all six used
+    assert (s["histories"], s["ok"], s["diverged"], s["life"]["n"]) == (6, 6, 0, 6)
+    assert md.splitlines()[2].startswith("6 samples (6 coupled histories), 6 ok, 0 diverged, "
+                                         f"{s['censored']} censored at the cycle limit of 3e+04 sun revolutions. "
+                                         "The life statistics use the 6 ok samples: ")
 
 
 SALTELLI = (SMALL.replace('sampling = "{sampling}"', 'sampling = "saltelli"').replace("samples = 6", "samples = 8")
@@ -220,8 +225,20 @@ def test_saltelli_campaign_gives_sobol_indices(tmp_path):
     assert r.exit_code == 0, r.output
     r = runner.invoke(app, ["analyze", str(out / "small"), "--json", "--no-plots"])
     assert r.exit_code == 0, r.output
-    sob = json.loads(r.stdout)["sensitivity"]["sobol"]
+    s = json.loads(r.stdout)
+    sob = s["sensitivity"]["sobol"]
     assert sob["inputs"] == ["wear_coefficient_m2_per_N", "friction_coefficient"]
+    # the header counts what it names: 8 samples, all ok, integrated as 4 coupled histories (the
+    # AB_k rows share A's, the AB_friction rows B's: k is an exact scale), and the life
+    # statistics over the 2 n = 4 independent draws (the A and B rows)
+    manifest = json.loads((out / "small" / "manifest.json").read_text())
+    assert s["histories"] == sum(sh["histories"] for sh in manifest["shards"]) == 4
+    assert (s["samples"], s["ok"], s["diverged"], s["life"]["n"]) == (8, 8, 0, 4)
+    header = (out / "small" / "analysis.md").read_text().splitlines()[2]
+    assert header == (f"8 samples (4 coupled histories), 8 ok, 0 diverged, {s['censored']} censored at the cycle "
+                      "limit of 3e+04 sun revolutions. The life statistics use the 4 independent draws (the ok rows "
+                      "of the Saltelli design's A and B blocks; its AB_i rows repeat all but one input of A): "
+                      f"{s['life']['failures']} failures, {s['life']['censored']} censored."), header
     assert len(sob["wear"]["first_order"]) == 2 and "4000 cycles" in sob["wear"]["output"]
     assert len(sob["life"]["total_order"]) == 2  # nothing censored: ln(life) too
     # a sample count that is no Saltelli design is refused, naming the valid ones

@@ -162,6 +162,21 @@ def k_integrated(ok: pd.DataFrame, spec, res: dict) -> dict:
     return out
 
 
+def history_count(samples: pd.DataFrame, spec: dict, manifest: dict) -> int | None:
+    """How many coupled histories the campaign integrated for ``samples``: rows that differ in
+    the wear coefficient alone share one (k is an exact scale, :mod:`.histories`), counted by
+    the campaign's own grouping with the k-free horizon of its manifest; None for a result set
+    older than shared histories (no ``k_free_horizon_m2_per_N`` in its manifest)."""
+    from .histories import history_of
+
+    if "k_free_horizon_m2_per_N" not in manifest:
+        return None
+    inputs = [c for c in spec["inputs"] if c in samples.columns]  # a fixed input is the same in every row
+    heads = history_of(samples.reset_index(drop=True), inputs, spec["life"]["cycle_limit"],
+                       manifest["k_free_horizon_m2_per_N"])
+    return int(len(np.unique(heads)))
+
+
 def analyze(directory, plots: bool = True) -> dict:
     from ..io import atomic_path, json_safe
 
@@ -182,8 +197,11 @@ def analyze(directory, plots: bool = True) -> dict:
     res["k_integrated"] = k_integrated(ok, parsed, res)
     hours_per_cycle = float((ok["life_hours"] / ok["life_cycles"]).iloc[0])
     res["hours_per_cycle"] = hours_per_cycle
-    summary = {"name": manifest["name"], "samples": int(len(samples)), "ok": int(len(ok)),
-               "diverged": int((samples["status"] != "ok").sum()), "cycle_limit": spec["life"]["cycle_limit"],
+    all_ok = samples["status"] == "ok"
+    summary = {"name": manifest["name"], "samples": int(len(samples)),
+               "histories": history_count(samples, spec, manifest), "ok": int(all_ok.sum()),
+               "diverged": int((~all_ok).sum()), "censored": int((all_ok & samples["censored"]).sum()),
+               "saltelli": parsed.sampling == "saltelli", "cycle_limit": spec["life"]["cycle_limit"],
                "life": res,
                "failure_modes": {str(k): int(v) for k, v in ok.loc[~ok["censored"], "failure_mode"].value_counts().items()},
                "sensitivity": {"spearman": lifelib.sensitivity(ok, inputs),
@@ -279,9 +297,13 @@ def _markdown(s: dict) -> str:
     r = s["life"]
     c = int(r["confidence"] * 100)
     hpc = r["hours_per_cycle"]
+    hist = "" if s.get("histories") is None else f" ({s['histories']} coupled histories)"
+    used = (f"the {r['n']} independent draws (the ok rows of the Saltelli design's A and B blocks; its AB_i "
+            "rows repeat all but one input of A)" if s.get("saltelli") else f"the {r['n']} ok samples")
     L = [f"# Life analysis: {s['name']}\n",
-         f"{s['samples']} samples, {s['ok']} ok, {s['diverged']} diverged; horizon (cycle limit) "
-         f"{s['cycle_limit']:.4g} sun revolutions. Failures {r['failures']}, censored {r['censored']}.\n"]
+         f"{s['samples']} samples{hist}, {s['ok']} ok, {s['diverged']} diverged, {s['censored']} censored at the "
+         f"cycle limit of {s['cycle_limit']:.4g} sun revolutions. The life statistics use {used}: "
+         f"{r['failures']} failures, {r['censored']} censored.\n"]
     if r["warnings"]:
         L.append("## Warnings\n")
         L += [f"- **{w}**" for w in r["warnings"]]
