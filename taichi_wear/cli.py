@@ -367,36 +367,32 @@ def bench(
         typer.echo(f"  compile: {res['compile']}")
 
 
-from .coupled.loop import WearSettings as _W  # noqa: E402  (the defaults of a coupled run)
-
-_WD = _W()
+from .coupled.settings import RANGES as _SETTING_RANGES  # noqa: E402  (the settings of a coupled run, declared once)
+from .coupled.settings import Resolution as _Resolution  # noqa: E402
+from .coupled.settings import WearSettings as _W  # noqa: E402
+from .coupled.settings import option_help, setting_default  # noqa: E402
 from .updating.settings import SMCSettings as _SMCSettings  # noqa: E402  (the defaults of an update)
 
 _SMC = _SMCSettings()
 
 
-# the resolution settings of a coupled run, shared by simulate and converge
-N_PROFILE_OPT = typer.Option(_WD.n_profile, callback=ranged(L.N_PROFILE),
-                             help=_range_help("Grid points per flank.", L.N_PROFILE))
-COUPLED_STEPS_OPT = typer.Option(_WD.steps_per_period, callback=ranged(L.STEPS_PER_PERIOD),
-                                 help=_range_help("RK4 steps per mesh period.", L.STEPS_PER_PERIOD))
-MAX_INCREMENT_OPT = typer.Option(_WD.max_increment_m, callback=ranged(L.MAX_INCREMENT_M), help=_range_help(
-    "Stage length: largest wear increment of any flank point per stage [m].", L.MAX_INCREMENT_M))
-FIRST_SETTLE_OPT = typer.Option(_WD.first_settle_periods, callback=ranged(L.SETTLE_PERIODS), help=_range_help(
-    "Mesh periods settled from static equilibrium before the first stage.", L.SETTLE_PERIODS))
-SETTLE_OPT = typer.Option(_WD.settle_periods, callback=ranged(L.SETTLE_PERIODS), help=_range_help(
-    "Mesh periods settled after each profile update.", L.SETTLE_PERIODS))
-RECORD_OPT = typer.Option(_WD.record_periods, callback=ranged(L.RECORD_PERIODS), help=_range_help(
-    "Mesh periods recorded per stage.", L.RECORD_PERIODS))
-STAGE_UPDATE_OPT = typer.Option(StageUpdate(_WD.stage_update), help="Wear across a stage: ab2 (second order) or euler.")
+def _setting(name: str, flag: str, hidden: bool = False):
+    """The option ``flag`` of the coupled-run setting ``name``: its one default, range and meaning
+    (taichi_wear/coupled/settings.py); a choice (wear model, stage update) as its str enum."""
+    default = setting_default(name)
+    choice = {"wear_model": WearModel, "stage_update": StageUpdate}.get(name)
+    rng = _SETTING_RANGES.get(name)
+    return typer.Option(default if choice is None else choice(default), flag, help=option_help(name), hidden=hidden,
+                        callback=None if rng is None else ranged(rng))
 
 
-def _resolution(base: _W, n_profile, steps, max_increment, first_settle, settle, record, stage_update) -> _W:
-    from dataclasses import replace
+def _resolution(base: _W, params: dict) -> _W:
+    """``base`` with the resolution settings among a command's parameters ``params`` (named as
+    the fields of :class:`~taichi_wear.coupled.settings.Resolution`)."""
+    from dataclasses import fields, replace
 
-    return replace(base, n_profile=n_profile, steps_per_period=steps, max_increment_m=max_increment,
-                   first_settle_periods=first_settle, settle_periods=settle, record_periods=record,
-                   stage_update=stage_update.value)
+    given = {f.name: params[f.name] for f in fields(_Resolution) if f.name in params}
+    return replace(base, **{k: getattr(v, "value", v) for k, v in given.items()})  # a choice: its value
 
 
 @app.command()
@@ -404,21 +400,18 @@ def _resolution(base: _W, n_profile, steps, max_increment, first_settle, settle,
 def simulate(
     gearset: str = GEARSET_OPT,
     set_: Optional[List[str]] = SET_OPT,
-    cycles: float = typer.Option(_WD.cycle_limit, callback=ranged(L.CYCLE_LIMIT),
-                                 help=_range_help("Cycle limit (sun revolutions).", L.CYCLE_LIMIT)),
-    wear_limit: Optional[float] = typer.Option(None, callback=ranged(L.WEAR_LIMIT_M), help=_range_help(
-        "Stop when any flank point wears this deep [m].", L.WEAR_LIMIT_M)),
-    wear_model: WearModel = typer.Option(WearModel(_WD.wear_model),
-                                         help="improved (paper), classic (peak pressure) or integral."),
+    cycle_limit: float = _setting("cycle_limit", "--cycles"),
+    wear_limit_m: Optional[float] = _setting("wear_limit_m", "--wear-limit"),
+    wear_model: WearModel = _setting("wear_model", "--wear-model"),
     sun_only: bool = typer.Option(False, "--sun-only", help="Wear the sun alone (paper Figs. 11-12)."),
     no_friction: bool = typer.Option(False, "--no-friction", help="Switch sliding friction off."),
-    max_increment: float = MAX_INCREMENT_OPT,
-    steps: int = COUPLED_STEPS_OPT,
-    n_profile: int = N_PROFILE_OPT,
-    first_settle: int = FIRST_SETTLE_OPT,
-    settle: int = SETTLE_OPT,
-    record: int = RECORD_OPT,
-    stage_update: StageUpdate = STAGE_UPDATE_OPT,
+    max_increment_m: float = _setting("max_increment_m", "--max-increment"),
+    steps_per_period: int = _setting("steps_per_period", "--steps"),
+    n_profile: int = _setting("n_profile", "--n-profile"),
+    first_settle_periods: int = _setting("first_settle_periods", "--first-settle"),
+    settle_periods: int = _setting("settle_periods", "--settle"),
+    record_periods: int = _setting("record_periods", "--record"),
+    stage_update: StageUpdate = _setting("stage_update", "--stage-update"),
     as_json: bool = JSON_OPT,
     duty: Optional[Path] = typer.Option(None, help="TOML file with a [duty] table (load spectrum): its bins "
                                                "replace the gear set's torque and speed."),
@@ -452,13 +445,12 @@ def simulate(
 
     duty_cycle = load_duty(duty).cycle() if duty is not None else None
     slowest = min(duty_cycle.speed_rpm) if duty_cycle is not None else None
-    check_stable_steps(stage, steps, "--steps", speed_rpm=slowest)
-    settings = _resolution(_W(wear_model=wear_model.value, cycle_limit=cycles, wear_limit_m=wear_limit),
-                           n_profile, steps, max_increment, first_settle, settle, record, stage_update)
+    check_stable_steps(stage, steps_per_period, "--steps", speed_rpm=slowest)
+    settings = _resolution(_W(cycle_limit=cycle_limit, wear_limit_m=wear_limit_m), locals())
     timings: dict = {}
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[cyc]}"),
                   TimeElapsedColumn(), console=Console(stderr=True), transient=True) as bar:
-        task = bar.add_task("coupled wear", total=cycles, cyc="")
+        task = bar.add_task("coupled wear", total=cycle_limit, cyc="")
 
         def progress(stage, cyc, active):
             bar.update(task, completed=float(cyc.min()), cyc=f"stage {stage + 1}, {cyc.min():.3g} cycles")
@@ -514,13 +506,13 @@ def simulate(
 def converge(
     gearset: str = GEARSET_OPT,
     set_: Optional[List[str]] = SET_OPT,
-    n_profile: int = N_PROFILE_OPT,
-    steps: int = COUPLED_STEPS_OPT,
-    max_increment: float = MAX_INCREMENT_OPT,
-    first_settle: int = FIRST_SETTLE_OPT,
-    settle: int = SETTLE_OPT,
-    record: int = RECORD_OPT,
-    stage_update: StageUpdate = STAGE_UPDATE_OPT,
+    n_profile: int = _setting("n_profile", "--n-profile"),
+    steps_per_period: int = _setting("steps_per_period", "--steps"),
+    max_increment_m: float = _setting("max_increment_m", "--max-increment"),
+    first_settle_periods: int = _setting("first_settle_periods", "--first-settle"),
+    settle_periods: int = _setting("settle_periods", "--settle"),
+    record_periods: int = _setting("record_periods", "--record"),
+    stage_update: StageUpdate = _setting("stage_update", "--stage-update"),
     reference: bool = typer.Option(False, help="Also run the reference: 4x the points, 4x the steps, a quarter "
                                                "of the stage (minutes)."),
     as_json: bool = JSON_OPT,
@@ -539,16 +531,12 @@ def converge(
     stage = _stage(gearset, set_)
     if not stage.involute:
         raise SpecError("kind", stage.gearset.kind, "wear needs an involute gear set")
-    base = _resolution(_WD, n_profile, steps, max_increment, first_settle, settle, record, stage_update)
+    base = _resolution(_W(), locals())
     res = convergence_study(stage, base, reference_settings(base) if reference else None)
     if as_json:
         sys.stdout.write(json.dumps(res) + "\n")
         return
     typer.echo(format_table(res))
-
-
-def _hidden(default, rng: L.Range):  # an advanced option, left out of --help
-    return typer.Option(default, callback=ranged(rng), hidden=True)
 
 
 @app.command()
@@ -557,12 +545,12 @@ def reproduce(
     out: Path = typer.Option(Path("results/chen2023"), help="Directory of the report."),
     # the resolution of the three coupled runs, for a quick check (hidden: the report is
     # the reproduction at the defaults only, and says so otherwise)
-    n_profile: int = _hidden(_WD.n_profile, L.N_PROFILE),
-    steps: int = _hidden(_WD.steps_per_period, L.STEPS_PER_PERIOD),
-    max_increment: float = _hidden(_WD.max_increment_m, L.MAX_INCREMENT_M),
-    first_settle: int = _hidden(_WD.first_settle_periods, L.SETTLE_PERIODS),
-    settle: int = _hidden(_WD.settle_periods, L.SETTLE_PERIODS),
-    record: int = _hidden(_WD.record_periods, L.RECORD_PERIODS),
+    n_profile: int = _setting("n_profile", "--n-profile", hidden=True),
+    steps_per_period: int = _setting("steps_per_period", "--steps", hidden=True),
+    max_increment_m: float = _setting("max_increment_m", "--max-increment", hidden=True),
+    first_settle_periods: int = _setting("first_settle_periods", "--first-settle", hidden=True),
+    settle_periods: int = _setting("settle_periods", "--settle", hidden=True),
+    record_periods: int = _setting("record_periods", "--record", hidden=True),
 ):
     """Reproduce the paper's study and report.
 
@@ -578,9 +566,8 @@ def reproduce(
     from .dynamics.simulate import check_stable_steps
 
     stage = _stage("chen2023", [])
-    check_stable_steps(stage, steps, "--steps")
-    settings = _resolution(default_settings(), n_profile, steps, max_increment, first_settle, settle, record,
-                           StageUpdate(_WD.stage_update))
+    check_stable_steps(stage, steps_per_period, "--steps")
+    settings = _resolution(default_settings(), locals())
     write_report(run_study(settings, stage), out)
     typer.echo(f"wrote {out / 'README.md'}")
 
@@ -602,13 +589,12 @@ def planet_sharing(
     Example: taichi-wear planet-sharing --out results/planet_sharing
     """
     _check_out_dir(out, True, [])
-    from .coupled.loop import WearSettings
     from .coupled.planet_sharing import CASES, report, run_study
 
-    settings = WearSettings(cycle_limit=8e4, wear_limit_m=8e-6)
+    settings = _W(cycle_limit=8e4, wear_limit_m=8e-6)
     cases = None
     if quick:  # the 4-planet cases at a coarse resolution: the kernels the other checks compile anyway
-        settings = WearSettings(cycle_limit=8e4, wear_limit_m=8e-6, n_profile=21, steps_per_period=128,
+        settings = _W(cycle_limit=8e4, wear_limit_m=8e-6, n_profile=21, steps_per_period=128,
                                 max_increment_m=4e-6, first_settle_periods=2, settle_periods=1)
         cases = [c for c in CASES if c.startswith("4 planets")]
     for p in report(run_study(settings, pin_error, cases=cases), out):
@@ -828,7 +814,7 @@ def twin(
     arch: Arch = typer.Option(Arch.cpu, help="Taichi backend."),
     as_json: bool = JSON_OPT,
 ):
-    """Twin experiments of update: does the posterior find a known gearbox?
+    """Twin experiments of update on known gearboxes.
 
     Truths drawn from the prior, observed with noise (sun wear; s-p DTE std alone), each
     updating the prior: coverage of the 90 % interval of k, narrowing, remaining-life error

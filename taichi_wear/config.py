@@ -24,6 +24,17 @@ class Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
 
 
+def strict_section(name: str, settings, doc: str, module: str) -> type[Strict]:
+    """A :class:`Strict` file section with the fields of the settings dataclass ``settings``
+    (their types, ranges, defaults and descriptions, declared once there), for a file to embed."""
+    import copy
+
+    from pydantic import create_model
+
+    fields = {f: (info.annotation, copy.deepcopy(info)) for f, info in settings.__pydantic_fields__.items()}
+    return create_model(name, __base__=Strict, __doc__=doc, __module__=module, **fields)
+
+
 def translate(err: ValidationError, prefix: str = "", drop=frozenset(), root: str = "spec") -> SpecError:
     """The first error of a validation as a :class:`SpecError`: the dotted key (``prefix``
     first, the tags of tagged unions in ``drop`` left out; ``root`` when there is no key),

@@ -347,3 +347,30 @@ def test_no_global_matplotlib_backend_in_the_library():
                 bad.append(f"{path.relative_to(ROOT)}:{node.lineno} calls matplotlib.use")
             bad += [f"{path.relative_to(ROOT)}:{node.lineno} imports {n}" for n in names if n.startswith("matplotlib.pyplot")]
     assert not bad, "\n".join(bad)
+
+
+def test_each_setting_of_a_coupled_run_is_declared_once():
+    """The spec's [simulation] and [life] sections and the options of simulate, converge and
+    reproduce take every coupled-run setting from taichi_wear/coupled/settings.py: the same
+    names, types and defaults (one default per setting: the cycle limit was 1e5 in the spec
+    and 8e4 in the loop before)."""
+    import typer.main
+
+    from taichi_wear.campaign.spec import Life, Simulation
+    from taichi_wear.cli import app
+    from taichi_wear.coupled.settings import LifeCriteria, Resolution, WearSettings, setting_default
+
+    for section, settings in ((Simulation, Resolution), (Life, LifeCriteria)):
+        for name, info in settings.__pydantic_fields__.items():
+            assert section.model_fields[name].default == info.default, name
+            assert section.model_fields[name].description == info.description, name
+    assert Life.model_fields["cycle_limit"].default == WearSettings().cycle_limit == 8e4
+    commands = {c.name: c for c in typer.main.get_command(app).commands.values()}
+    seen = set()
+    for name in ("simulate", "converge", "reproduce"):
+        for p in commands[name].params:
+            if p.name in WearSettings.__pydantic_fields__:
+                default = getattr(p.default, "value", p.default)
+                assert default == setting_default(p.name), (name, p.name)
+                seen.add(p.name)
+    assert set(Resolution.__pydantic_fields__) <= seen  # every resolution setting is an option somewhere

@@ -3,6 +3,8 @@ cycle advances wear by the cycle-weighted rates of its bins, life in hours follo
 spectrum, and campaigns with a [duty] table are batch-independent, resumable and refuse
 bad tables."""
 
+import dataclasses
+
 import numpy as np
 import pandas as pd
 import pytest
@@ -45,7 +47,7 @@ def test_a_stage_of_three_bins_adds_their_cycle_weighted_rates(chen):
         {"torque_Nm": 60.0, "speed_rpm": 1500.0, "fraction": 0.5},
         {"torque_Nm": 140.0, "speed_rpm": 1000.0, "fraction": 0.3},
         {"torque_Nm": 100.0, "speed_rpm": 1500.0, "fraction": 0.2}]}).cycle()
-    one_stage = WearSettings(**{**FAST.__dict__, "max_stages": 1})
+    one_stage = dataclasses.replace(FAST, max_stages=1)
 
     def first_rate(h):
         return (h.profiles_m[1] - h.profiles_m[0]) / h.cycles[1][:, None, None]

@@ -164,10 +164,10 @@ def k_integrated(ok: pd.DataFrame, spec, res: dict) -> dict:
 
 def history_count(samples: pd.DataFrame, spec: dict, manifest: dict) -> int | None:
     """How many coupled histories the campaign integrated for ``samples``: rows that differ in
-    the wear coefficient alone share one (k is an exact scale, :mod:`.histories`), counted by
+    the wear coefficient alone share one (k is an exact scale, :mod:`.sharing`), counted by
     the campaign's own grouping with the k-free horizon of its manifest; None for a result set
     older than shared histories (no ``k_free_horizon_m2_per_N`` in its manifest)."""
-    from .histories import history_of
+    from .sharing import history_of
 
     if "k_free_horizon_m2_per_N" not in manifest:
         return None

@@ -70,19 +70,12 @@ def versions() -> dict:
 
 
 def _settings(spec: CampaignSpec):
-    from ..coupled.loop import WearSettings
+    """The coupled run's settings: the spec's ``[simulation]`` and ``[life]`` sections (which are
+    :mod:`taichi_wear.coupled.settings`' classes), to the campaign's k-free horizon."""
+    from ..coupled.settings import WearSettings
 
-    sim, life = spec.simulation, spec.life
-    return WearSettings(
-        wear_model=sim.wear_model, cycle_limit=life.cycle_limit, wear_limit_m=life.wear_limit_m,
-        flank_wear_limits_m=(life.wear_limit_sun_m, life.wear_limit_planet_m, life.wear_limit_planet_m,
-                             life.wear_limit_ring_m),
-        dte_std_growth=life.dte_std_growth, max_increment_m=sim.max_increment_m, n_profile=sim.n_profile,
-        first_settle_periods=sim.first_settle_periods, settle_periods=sim.settle_periods,
-        record_periods=sim.record_periods, steps_per_period=sim.steps_per_period,
-        stage_update=sim.stage_update,
-        # the stages follow the wear alone: milestones are read from the stage rows (campaign.sharing)
-        milestones=(), k_free_horizon_m2_per_N=k_free_horizon(spec))
+    # the stages follow the wear alone: milestones are read from the stage rows (campaign.sharing)
+    return WearSettings.of(spec.simulation, spec.life, milestones=(), k_free_horizon_m2_per_N=k_free_horizon(spec))
 
 
 def k_free_horizon(spec: CampaignSpec) -> float | None:

@@ -19,14 +19,12 @@ from typing import Annotated, Literal, Optional, Union
 from pydantic import Field, model_validator
 
 from .. import limits as L
-from ..choices import PRECISIONS, SAMPLING, STAGE_UPDATES, WEAR_MODELS
-from ..config import Strict, read_toml, validate
+from ..choices import PRECISIONS, SAMPLING
+from ..config import Strict, read_toml, strict_section, validate
 from ..coupled.duty import DutyTable
-from ..coupled.loop import WearSettings
+from ..coupled.settings import LifeCriteria, Resolution, ends_a_life
 from ..errors import SpecError
 from ..stage import PIN_INPUT, SAMPLED_INPUTS
-
-_W = WearSettings()  # the library's defaults of a coupled run
 
 Positive = Annotated[float, Field(gt=0)]
 NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,99}$")
@@ -127,39 +125,22 @@ class GearsetRef(Strict):
     overrides: dict[str, Union[float, int, bool, str]] = {}
 
 
-class Life(Strict):
-    """Life criteria: wear depth on any flank, per gear, and an optional DTE growth."""
-
-    cycle_limit: L.CYCLE_LIMIT.float_type = 1e5
-    wear_limit_m: Optional[L.WEAR_LIMIT_M.float_type] = None
-    wear_limit_sun_m: Optional[L.WEAR_LIMIT_M.float_type] = None
-    wear_limit_planet_m: Optional[L.WEAR_LIMIT_M.float_type] = None
-    wear_limit_ring_m: Optional[L.WEAR_LIMIT_M.float_type] = None
-    dte_std_growth: Optional[L.DTE_STD_GROWTH.float_type] = None
-    # k-free horizon Lambda_max [m^2/N x rev] every sample runs to (docs/model.md section 12);
-    # None: cycle_limit x the largest wear coefficient the spec draws (campaign.run.k_free_horizon)
-    k_free_horizon_m2_per_N: Optional[L.K_FREE_HORIZON_M2_PER_N.float_type] = None
+class Life(strict_section("_LifeSection", LifeCriteria, "", __name__)):
+    """``[life]``: the fields of :class:`taichi_wear.coupled.settings.LifeCriteria` (their one
+    declaration, defaults and ranges), strictly typed; a campaign needs one that ends a life."""
 
     @model_validator(mode="after")
     def _some_limit(self):
-        if all(x is None for x in (self.wear_limit_m, self.wear_limit_sun_m, self.wear_limit_planet_m,
-                                   self.wear_limit_ring_m, self.dte_std_growth)):
+        if not ends_a_life(self):
             raise ValueError("give at least one of wear_limit_m, wear_limit_sun_m, wear_limit_planet_m, "
                              "wear_limit_ring_m, dte_std_growth")
         return self
 
 
-class Simulation(Strict):
-    """Resolution of the coupled loop; defaults are those of :class:`WearSettings`."""
+class Simulation(strict_section("_SimulationSection", Resolution, "", __name__)):
+    """``[simulation]``: the fields of :class:`taichi_wear.coupled.settings.Resolution` (their one
+    declaration, defaults and ranges), strictly typed, and the floating-point precision."""
 
-    wear_model: Literal[WEAR_MODELS] = _W.wear_model
-    max_increment_m: L.MAX_INCREMENT_M.float_type = _W.max_increment_m
-    steps_per_period: L.STEPS_PER_PERIOD.int_type = _W.steps_per_period
-    first_settle_periods: L.SETTLE_PERIODS.int_type = _W.first_settle_periods
-    settle_periods: L.SETTLE_PERIODS.int_type = _W.settle_periods
-    record_periods: L.RECORD_PERIODS.int_type = _W.record_periods
-    n_profile: L.N_PROFILE.int_type = _W.n_profile
-    stage_update: Literal[STAGE_UPDATES] = _W.stage_update
     precision: Literal[PRECISIONS] = "f64"
 
 

@@ -18,23 +18,15 @@ them (docs/model.md section 13).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
-from ..choices import STAGE_UPDATES, WEAR_MODELS
 from ..geometry import FLANK_NAMES, N_FLANKS, PLANET_FLANKS, RING_FLANK, SUN_FLANK
 from ..layouts import RowAxis
 from ..stage import SampleInputs, Stage
 from ..stiffness.load_sharing import solve_deflection
 from ..wear.archard import wear_per_pass
 from .history import WearHistory, profiles_frame, stages_frame  # noqa: F401  (the loop's record)
-
-
-# RK4 steps per mesh period of the coupled loop (the dynamics alone: simulate.DEFAULT_STEPS_PER_PERIOD):
-# with every contact event on a step boundary (dynamics/schedule.py) 1024 steps move life by < 0.04 %
-# against 512 at every friction of the study (docs/model.md section 10)
-COUPLED_STEPS_PER_PERIOD = 512
+from .settings import COUPLED_STEPS_PER_PERIOD, WearSettings  # noqa: F401  (the loop's settings)
 
 
 def stage_rate(rate, prev_rate, dN, dN_prev):
@@ -52,43 +44,6 @@ def stage_rate(rate, prev_rate, dN, dN_prev):
     # milestone), a slope taken over a few cycles must not be amplified over a long stage
     reach = np.minimum(dN, 2.0 * dN_prev)
     return np.maximum(rate + 0.5 * reach[col] * slope, 0.0)
-
-
-@dataclass(frozen=True)
-class WearSettings:
-    """Settings of a coupled run (units in names; the defaults and their justification:
-    docs/model.md section 7)."""
-
-    wear_model: str = "improved"      # improved (paper), classic (peak pressure), integral (int k p |v| dt)
-    cycle_limit: float = 8e4          # sun revolutions
-    # k-free horizon Lambda_max [m^2/N x rev] (docs/model.md section 12): a sample runs until end of
-    # life or k N = Lambda_max, past the cycle limit; None: stop at the limit
-    k_free_horizon_m2_per_N: float | None = None
-    wear_limit_m: float | None = None  # stop a sample when any flank point reaches it
-    # Resolution: chosen by the convergence study (docs/model.md section 10): within 0.2 % in life
-    # and 1 % in the final profiles of a reference with 4x the points, 4x the steps and a quarter
-    # of the stage at friction 0.05 ... 0.30.
-    max_increment_m: float = 1e-6     # largest wear increment of any flank point per stage
-    n_profile: int = 801              # grid points per flank (spacing 12 um, a twelfth of the Hertz half-width)
-    first_settle_periods: int = 6     # from static equilibrium: 10 or 21 move life by < 0.02 % (docs/model.md section 10)
-    settle_periods: int = 3           # after each profile update (warm start): 2 leave a beat of ~0.1 % in life
-    record_periods: int = 1           # whole mesh periods recorded per stage (every slot sweeps the path once)
-    steps_per_period: int = COUPLED_STEPS_PER_PERIOD
-    max_stages: int = 1000
-    milestones: tuple = ()            # cycle counts every sample's stages land on exactly
-    flank_wear_limits_m: tuple = (None, None, None, None)  # per flank (sun, planet x2, ring)
-    dte_std_growth: float | None = None  # life ends when s-p DTE std exceeds this x its start
-    runaway_displacement_m: float = 1e-3  # a sample moving this far has diverged
-    stage_update: str = "ab2"         # wear across a stage: "euler" (rate of the stage start) or "ab2"
-    # a cyclically symmetric set without manufacturing errors takes the wear integrals of planet 0's
-    # meshes alone, which stand for every planet's (docs/model.md section 10); False: every planet's
-    one_planet_integrals: bool = True
-
-    def __post_init__(self):
-        if self.wear_model not in WEAR_MODELS:
-            raise ValueError(f"wear_model = {self.wear_model!r}: must be one of {', '.join(WEAR_MODELS)}")
-        if self.stage_update not in STAGE_UPDATES:
-            raise ValueError(f"stage_update = {self.stage_update!r}: must be one of {', '.join(STAGE_UPDATES)}")
 
 
 def _stage_row(res, tables, geo, n_planets, force_N) -> dict:

@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
 from ..gearset import load_gearset
@@ -57,7 +59,7 @@ def run_study(settings: WearSettings | None = None, stage: Stage | None = None) 
     settings = settings or default_settings()
     if settings.cycle_limit < MILESTONES[-1]:
         raise ValueError(f"cycle_limit = {settings.cycle_limit:g}: the report's tables need {MILESTONES[-1]:g} cycles")
-    settings = WearSettings(**{**settings.__dict__, "milestones": tuple(sorted(set(settings.milestones) | set(MILESTONES)))})
+    settings = dataclasses.replace(settings, milestones=tuple(sorted(set(settings.milestones) | set(MILESTONES))))
     stage = stage or Stage.build(load_gearset("chen2023"))  # the paper's set
     gs = stage.gearset
     pins = np.zeros((1, gs.n_planets))
