@@ -46,7 +46,8 @@ def test_the_geometry_is_built_once_per_run(monkeypatch, tmp_path):
                             "--first-settle", "2", "--json"])
     assert r.exit_code == 0, r.output
     assert len(calls) == 1
-    from taichi_wear.campaign.run import run_shard, resolved
+    from taichi_wear.campaign.plan import resolved
+    from taichi_wear.campaign.shard import run_shard
     from taichi_wear.campaign.spec import parse_spec
 
     calls.clear()
@@ -252,7 +253,7 @@ def test_overlapping_tip_and_root_relief_refused():
 
 
 def test_the_second_writer_of_an_update_is_told_it_is_an_update(prior_run, tmp_path):  # noqa: F811
-    from taichi_wear.campaign.run import ResultSet, ResultSetLock
+    from taichi_wear.campaign.resultset import ResultSet, ResultSetLock
 
     root, _ = prior_run
     obs = tmp_path / "obs.toml"

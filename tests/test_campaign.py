@@ -467,7 +467,8 @@ def test_the_pins_campaign_spec_checks_draws_and_wears_each_planet_on_its_own(tm
     from pathlib import Path
 
     from taichi_wear.campaign.design import build_design
-    from taichi_wear.campaign.run import check_campaign, history_heads, resolved, run_shard
+    from taichi_wear.campaign.plan import check_campaign, history_heads, resolved
+    from taichi_wear.campaign.shard import run_shard
     from taichi_wear.campaign.spec import load_spec, parse_spec
 
     path = Path(__file__).parent.parent / "campaigns" / "table3_pins.toml"

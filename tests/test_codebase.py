@@ -318,7 +318,7 @@ def test_out_of_range_gearset_values_refused(override):
 
 def test_drawn_values_outside_the_range_refused():
     """The schema admits the distribution; the check when the campaign opens refuses its draws."""
-    from taichi_wear.campaign.run import check_campaign
+    from taichi_wear.campaign.plan import check_campaign
     from taichi_wear.campaign.spec import parse_spec
     from taichi_wear.errors import SpecError
 

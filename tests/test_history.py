@@ -21,7 +21,8 @@ RTOL = 1e-12
 
 
 def _shard(pins: bool):
-    from taichi_wear.campaign.run import resolved, run_shard
+    from taichi_wear.campaign.plan import resolved
+    from taichi_wear.campaign.shard import run_shard
     from taichi_wear.campaign.spec import parse_spec
 
     inputs = {"wear_coefficient_m2_per_N": {"distribution": "lognormal", "median": 2e-15, "sigma": 0.3},

@@ -136,11 +136,13 @@ batch_size = 3
 
 
 def _campaign_frames(res):
-    from taichi_wear.campaign import run as R
+    from taichi_wear.campaign.plan import shard_members
+    from taichi_wear.campaign.shard import run_shard
+    from taichi_wear.campaign.spec import parse_spec
 
     out = [[], [], []]
-    for i in range(len(R.shard_members(R.parse_spec(res)))):
-        for j, frame in enumerate(R.run_shard(res, i)[:3]):
+    for i in range(len(shard_members(parse_spec(res)))):
+        for j, frame in enumerate(run_shard(res, i)[:3]):
             out[j].append(frame)
     keys = (["sample_id"], ["sample_id", "stage"], ["sample_id", "stage", "flank", "roll_m"])
     return [pd.concat(f).sort_values(key, kind="stable").reset_index(drop=True) for f, key in zip(out, keys)]
@@ -153,7 +155,8 @@ def test_samples_that_differ_in_k_alone_share_one_history_bit_for_bit(monkeypatc
     bit for bit: samples, stages and profiles."""
     import tomllib
 
-    from taichi_wear.campaign import run as R
+    from taichi_wear.campaign import plan as R
+    from taichi_wear.campaign import shard
     from taichi_wear.campaign.spec import parse_spec
 
     res = R.resolved(parse_spec(tomllib.loads(SALTELLI)))
@@ -162,7 +165,8 @@ def test_samples_that_differ_in_k_alone_share_one_history_bit_for_bit(monkeypatc
     members = R.shard_members(spec)
     assert [len(m) for m in members] == [6, 6, 4] and sorted(np.concatenate(members)) == list(range(16))
     shared = _campaign_frames(res)
-    monkeypatch.setattr(R, "history_heads", lambda spec, design=None: np.arange(spec.samples))
+    for module in (R, shard):  # every sample a history of its own
+        monkeypatch.setattr(module, "history_heads", lambda spec, design=None: np.arange(spec.samples))
     alone = _campaign_frames(res)
     assert len(R.shard_members(spec)) == 6
     for a, b in zip(shared, alone):

@@ -52,7 +52,7 @@ class TaichiWorkerPlugin(_WorkerPlugin):
 
 def _task(res: dict, shard: int, arch: str):
     from ..backend import ensure_init
-    from .run import run_shard
+    from .shard import run_shard
 
     with _SHARD_LOCK:
         ensure_init()  # the plugin did it; a no-op then

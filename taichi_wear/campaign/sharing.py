@@ -33,7 +33,6 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from ..geometry import FLANK_NAMES, PLANET_FLANKS
 
 K_INPUT = "wear_coefficient_m2_per_N"
 # the stage statistics a milestone reports besides the wear (interpolated between stage starts)

@@ -5,7 +5,7 @@ distributions, the sampling plan, the life criteria, the simulation settings and
 outputs to keep.  Only the inputs of :class:`taichi_wear.stage.SampleInputs` may be sampled
 (:data:`taichi_wear.stage.SAMPLED_INPUTS`); everything else is a gear-set override shared by
 the whole campaign.  Parsing a spec is cheap and imports no Taichi; the physics of a spec is
-checked once, when its campaign opens (:func:`taichi_wear.campaign.run.check_campaign`).
+checked once, when its campaign opens (:func:`taichi_wear.campaign.plan.check_campaign`).
 """
 
 from __future__ import annotations
@@ -174,7 +174,7 @@ def parse_spec(data: dict) -> CampaignSpec:
     """Validate a mapping into a spec: keys, types, choices and the physical range of every
     value given (the schema; cheap, pure, no Taichi).  What needs the gear set and its physics
     (the stage build, RK4 stability, the values a distribution draws) is checked once, when a
-    campaign opens (:func:`taichi_wear.campaign.run.check_campaign`)."""
+    campaign opens (:func:`taichi_wear.campaign.plan.check_campaign`)."""
     if isinstance(data.get("name"), str) and not NAME_RE.match(data["name"]):
         raise SpecError("name", data["name"], "letters, digits, '_', '.', '-' only, not starting with '.' "
                         "(the result set is written to OUT/<name>/)")

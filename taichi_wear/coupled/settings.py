@@ -96,7 +96,7 @@ class LifeCriteria:
     dte_std_growth: Optional[_ranged("dte_std_growth")] = Field(
         None, description="End of life when the s-p DTE std exceeds this factor times its unworn value.")
     # docs/model.md section 12; None: stop at the cycle limit (a campaign: cycle_limit x the
-    # largest wear coefficient it draws, campaign.run.k_free_horizon)
+    # largest wear coefficient it draws, campaign.plan.k_free_horizon)
     k_free_horizon_m2_per_N: Optional[_ranged("k_free_horizon_m2_per_N")] = Field(
         None, description="k-free horizon Lambda_max [m^2/N x rev]: a sample runs until its end of life or "
                           "k N = Lambda_max, past the cycle limit.")

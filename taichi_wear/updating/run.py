@@ -24,7 +24,8 @@ import pandas as pd
 
 from ..campaign.analyze import load_result_set
 from ..campaign.design import independent_draws
-from ..campaign.run import ResultSet, ResultSetLock, open_campaign, start_or_resume, versions
+from ..campaign.resultset import ResultSet, ResultSetLock, start_or_resume, versions
+from ..campaign.run import open_campaign
 from ..campaign.spec import NAME_RE, CampaignSpec, parse_spec
 from ..config import to_toml
 from ..errors import SpecError
@@ -63,7 +64,7 @@ def k_integration(spec: CampaignSpec, stages: pd.DataFrame, manifest: dict) -> K
     (:func:`taichi_wear.campaign.kscale.applicable`) and the prior's stage rows carry the
     k-normalised cycles (a campaign of this version)."""
     from ..campaign import kscale
-    from ..campaign.run import k_free_horizon
+    from ..campaign.plan import k_free_horizon
 
     ok, why = kscale.applicable(spec)
     if ok and spec.inputs[K].distribution == "fixed":
@@ -223,7 +224,7 @@ class Update:
 
 
 def _complete(directory: Path, res: dict) -> bool:
-    from ..campaign.run import spec_hash
+    from ..campaign.plan import spec_hash
 
     try:
         m = json.loads((directory / "manifest.json").read_text())

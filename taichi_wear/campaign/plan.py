@@ -1,0 +1,115 @@
+"""What a campaign runs, decided before anything is written: its resolved spec and hash, the
+settings of its coupled runs, its stage and the physics check, the coupled histories its
+samples read and the shards that integrate them.
+
+Layer: below the shards (:mod:`.shard`), the result set (:mod:`.resultset`) and the execution
+(:mod:`.run`); no I/O.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+
+import numpy as np
+import pandas as pd
+
+from ..errors import SpecError
+from .design import build_design, check_drawn_values
+from .spec import CampaignSpec, gearset_key, gearset_of
+
+
+def resolved(spec: CampaignSpec) -> dict:
+    """The spec with every default filled in, as plain JSON data."""
+    return spec.model_dump(mode="json")
+
+
+def spec_hash(res: dict) -> str:
+    return hashlib.sha256(json.dumps(res, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def history_heads(spec: CampaignSpec, design: pd.DataFrame | None = None) -> np.ndarray:
+    """[samples] the design row whose coupled history each sample reads (:mod:`.sharing`: k is
+    an exact scale, so rows that differ in k alone share one)."""
+    from .sharing import history_of
+
+    design = build_design(spec) if design is None else design
+    return history_of(design, list(spec.inputs), spec.life.cycle_limit, k_free_horizon(spec))
+
+
+def shard_members(spec: CampaignSpec, history: np.ndarray | None = None) -> list[np.ndarray]:
+    """The sample ids of every shard: ``execution.batch_size`` coupled histories each and the
+    samples that read them (:func:`taichi_wear.campaign.sharing.shard_members`)."""
+    from .sharing import shard_members as members
+
+    return members(history_heads(spec) if history is None else history, spec.execution.batch_size)
+
+
+def run_settings(spec: CampaignSpec):
+    """The coupled run's settings: the spec's ``[simulation]`` and ``[life]`` sections (which are
+    :mod:`taichi_wear.coupled.settings`' classes), to the campaign's k-free horizon."""
+    from ..coupled.settings import WearSettings
+
+    # the stages follow the wear alone: milestones are read from the stage rows (campaign.sharing)
+    return WearSettings.of(spec.simulation, spec.life, milestones=(), k_free_horizon_m2_per_N=k_free_horizon(spec))
+
+
+def k_free_horizon(spec: CampaignSpec) -> float | None:
+    """The k-free horizon Lambda_max [m^2/N x rev] up to which every sample runs (docs/model.md
+    section 12): ``[life] k_free_horizon_m2_per_N`` where given, else cycle_limit x the
+    largest wear coefficient the spec draws (:func:`taichi_wear.campaign.kscale.k_free_horizon`:
+    a sample still alive there adds < 1e-6 to the life distribution within the cycle limit).
+    None where k is not sampled, or sampled in a grid with the other inputs: the run stops at
+    the cycle limit as before."""
+    from . import kscale
+
+    if spec.life.k_free_horizon_m2_per_N is not None:
+        return spec.life.k_free_horizon_m2_per_N
+    dist = spec.inputs.get(kscale.K_INPUT)
+    if dist is None or dist.distribution in ("fixed", "grid"):
+        return None
+    if dist.distribution == "listed":  # a design made elsewhere: up to its largest k
+        return spec.life.cycle_limit * max(dist.values)
+    return kscale.k_free_horizon(kscale.k_distribution(dist), spec.life.cycle_limit)
+
+
+def stage_of(spec: CampaignSpec):
+    """The campaign's :class:`~taichi_wear.stage.Stage` (its gear set's physics check; a
+    SpecError names the spec key)."""
+    from ..stage import Stage
+
+    gs = gearset_of(spec)
+    try:
+        return Stage.build(gs)
+    except SpecError as exc:
+        raise SpecError(gearset_key(exc.key), exc.value, exc.reason) from None
+
+
+def check_campaign(spec: CampaignSpec):
+    """The physics check of a campaign, run once when it opens, before anything is written:
+    the stage builds, a sampled pin error names a planet the set has, a sampled relief scale
+    has a relief to scale, RK4 is stable at the
+    slowest operating point, and every value the distributions draw lies in its input's
+    physical range.  Returns the stage."""
+    from ..dynamics.simulate import check_stable_steps
+
+    from ..stage import PIN_INPUT
+
+    stage = stage_of(spec)
+    for key in spec.inputs:
+        m = PIN_INPUT.match(key)
+        if m and int(m["n"]) >= stage.n_planets:
+            raise SpecError(f"inputs.{key}", spec.inputs[key].distribution,
+                            f"the gear set has {stage.n_planets} planets (p0 ... p{stage.n_planets - 1})")
+    if "relief_scale" in spec.inputs and not stage.has_relief:
+        raise SpecError("inputs.relief_scale", spec.inputs["relief_scale"].distribution,
+                        "the gear set has no profile modifications to scale ([modifications] in the gear set)")
+    slowest = min(b.speed_rpm for b in spec.duty.bin) if spec.duty is not None else None
+    check_stable_steps(stage, spec.simulation.steps_per_period, "simulation.steps_per_period", speed_rpm=slowest)
+    check_drawn_values(spec)
+    return stage
+
+
+def fitted_inputs(spec: CampaignSpec) -> dict:
+    """The distributions that ``distribution = "fit"`` inputs were fitted to, as parameters."""
+    return {k: d.fitted().model_dump() for k, d in spec.inputs.items() if d.distribution == "fit"}
