@@ -11,6 +11,10 @@ diagnostics) are laid out by :class:`Channels`, :class:`RecordRow` and :class:`D
 ``ti.static``, so every row is a compile-time constant and the channel names derive from the
 same blocks.
 
+The degrees of freedom of the lumped model (the state q, v, the diagonal mass, the forces,
+the rows and columns of the model's matrices) are laid out by :class:`Dofs`, built once per N
+(:func:`dof_layout`) and read the same way: ``q[dofs.carrier.u]``, ``v[dofs.planet[n].zeta]``.
+
 The batch axis, where an array has one, is always first.
 """
 
@@ -256,6 +260,113 @@ class Compliance(Layout):
     SHEAR = 1       # 1/k_s [m/N] (Eq. 12)
     AXIAL = 2       # 1/k_a [m/N] (Eq. 13)
     FILLET = 3      # 1/k_f fillet foundation [m/N] (Eq. 15, Sainsot et al. 2004)
+
+
+# -- dynamics: the degrees of freedom of the lumped model (dynamics/model.py, docs/model.md section 4)
+
+class Central(Layout):
+    """The central members, in the order of their degrees of freedom (:class:`Dofs`): the rows
+    of the bearing matrices ``PlanetaryModel.bearing_k`` and ``bearing_c`` [Central, CentralDof]."""
+
+    SUN = 0
+    RING = 1
+    CARRIER = 2
+
+
+class CentralDof(Layout):
+    """The coordinates of a central member (sun, ring or carrier) in the frame turning with the
+    carrier (docs/model.md section 4), in the order of their rows in :class:`CentralDofs`: the
+    columns of ``PlanetaryModel.bearing_k`` and ``bearing_c`` [Central, CentralDof]."""
+
+    X = 0           # translation along x [m]
+    Y = 1           # translation along y [m]
+    U = 2           # rotation as a displacement u = r theta [m] (r: base radius; carrier: centre distance)
+
+
+class PlanetDof(Layout):
+    """The coordinates of a planet at angle psi_n (docs/model.md section 4), in the order of their
+    rows in :class:`PlanetDofs`; also the two deflections of a planet bearing
+    (``PlanetaryModel.planet_bearing_rows`` [N, (ZETA, ETA), ndof])."""
+
+    ZETA = 0        # radial translation, along (cos psi_n, sin psi_n) [m]
+    ETA = 1         # tangential translation [m]
+    U = 2           # rotation as u = r_bp theta [m]
+
+
+class MeshRow(Layout):
+    """Coefficients of one mesh's compression row J and sliding rows G0, G1, [2N, size]
+    (``PlanetaryModel.mesh_rows``, ``kernels.mesh_rows``; docs/model.md section 4), [-] in J and
+    G0, [1/m] in G1: the central member's (sun or ring) coordinates, then the planet's.
+    ``Dofs.mesh(m)[c]`` is the degree of freedom that coefficient c of mesh m multiplies."""
+
+    CENTRAL_X = 0
+    CENTRAL_Y = 1
+    CENTRAL_U = 2
+    PLANET_ZETA = 3
+    PLANET_ETA = 4
+    PLANET_U = 5
+
+
+class CentralDofs(NamedTuple):
+    """The rows of one central member's degrees of freedom in a DOF vector (:class:`Dofs`), in
+    :class:`CentralDof` order (``central[CentralDof.U] == central.u``)."""
+
+    x: int          # translation along x [m] (velocity [m/s], force [N])
+    y: int          # translation along y [m]
+    u: int          # rotation as u = r theta [m] (r: base radius; carrier: centre distance)
+
+
+class PlanetDofs(NamedTuple):
+    """The rows of one planet's degrees of freedom in a DOF vector (:class:`Dofs`), in
+    :class:`PlanetDof` order."""
+
+    zeta: int       # radial translation [m]
+    eta: int        # tangential translation [m]
+    u: int          # rotation as u = r_bp theta [m]
+
+
+class Dofs(NamedTuple):
+    """The degrees of freedom of the lumped model with N planets (docs/model.md section 4): the
+    rows of every DOF vector (the state q [m] and v [m/s], [B, size] on the host and a local
+    vector in the kernel; the diagonal mass [kg]; the nominal velocity; the forces [N] and the
+    accelerations [m/s^2]) and the rows and columns of the model's [size, size] matrices.  Three
+    per body, body after body: the central members sun, ring, carrier (x, y, u), then planet n =
+    0 ... N-1 at psi_n = 2 pi n / N (zeta, eta, u).  (A NamedTuple of ints, which ``ti.static``
+    takes: every row is a compile-time constant in a kernel.)"""
+
+    sun: CentralDofs
+    ring: CentralDofs
+    carrier: CentralDofs
+    planet: tuple[PlanetDofs, ...]   # [N], planet n's
+    size: int                        # 3 (N + 3)
+
+    @property
+    def central(self) -> tuple[CentralDofs, CentralDofs, CentralDofs]:
+        """The central members in :class:`Central` order: ``central[b][c]`` is the row of
+        coordinate c (a :class:`CentralDof`) of member b (a :class:`Central`)."""
+        return (self.sun, self.ring, self.carrier)
+
+    @property
+    def bearing(self) -> range:
+        """The rows of the central members' degrees of freedom, which lead every DOF vector, so
+        that row j is also entry j of the bearing vectors the dynamics kernel reads
+        (``kb``, ``cb``: ``bearing_k.ravel()``, [Central, CentralDof] in row-major order)."""
+        return range(len(Central) * len(CentralDof))
+
+    def mesh(self, m: int) -> tuple[int, ...]:
+        """The row of the degree of freedom of each :class:`MeshRow` coefficient of mesh m
+        (m < N: planet m's sun-planet mesh; m >= N: planet m - N's ring-planet mesh)."""
+        N = len(self.planet)
+        return tuple(self.sun if m < N else self.ring) + tuple(self.planet[m % N])
+
+
+@functools.lru_cache(maxsize=None)
+def dof_layout(n_planets: int) -> Dofs:
+    """The degrees of freedom with ``n_planets`` planets."""
+    rows = iter(range(3 * (n_planets + 3)))  # body after body, each body's coordinates in order
+    sun, ring, carrier = (CentralDofs(*(next(rows) for _ in CentralDof)) for _ in Central)
+    planets = tuple(PlanetDofs(*(next(rows) for _ in PlanetDof)) for _ in range(n_planets))
+    return Dofs(sun=sun, ring=ring, carrier=carrier, planet=planets, size=3 * (n_planets + 3))
 
 
 # -- dynamics: flat vectors whose length depends on N planets and S pair slots (dynamics/kernels.py)

@@ -139,11 +139,27 @@ def test_layouts_pack_by_name():
         SampleParam.pack(torque=1.0)
 
 
-# the packed arrays of taichi_wear/layouts.py, by the names the package gives them (host, kernels,
-# NumPy references): their columns are layout members, never numbers
-PACKED = {"par", "pl", "info", "minfo", "minfo_l", "wacc", "integrals", "W", "out", "contact", "section", "sec",
-          "rec", "diag", "scratch", "wpar", "wgrid", "grid", "grid_row", "stats", "energy", "rg", "rg_l", "geo",
-          "geo_l", "tab", "harm", "mcs", "mcs_l", "pcs", "pcs_l", "hist", "history", "pairs", "hertz"}
+def _layout_vocabulary():
+    """What taichi_wear/layouts.py names, taken from the module itself: its Layout classes (each
+    member a column), the ``*_layout`` builders of its per-N layouts, and the fields, properties
+    and methods of those (the NamedTuples the builders return and hold: ``D.force``, ``dofs.sun``,
+    ``dofs.planet[n].u``)."""
+    import typing
+
+    from taichi_wear import layouts
+
+    classes = {n for n, o in vars(layouts).items()
+               if isinstance(o, type) and issubclass(o, layouts.Layout) and o is not layouts.Layout}
+    tuples = [o for o in vars(layouts).values() if isinstance(o, type) and issubclass(o, tuple)
+              and hasattr(o, "_fields") and o.__module__ == layouts.__name__]
+    builders = {n: o for n, o in vars(layouts).items() if callable(o) and n.endswith("_layout")}
+    returned = {typing.get_type_hints(getattr(b, "__wrapped__", b))["return"] for b in builders.values()}
+    assert returned <= set(tuples) and len(returned) >= 4, returned
+    fields = {f for t in tuples for f in list(t._fields) + [k for k in vars(t) if not k.startswith("_")]} - {"size"}
+    return classes, set(builders), fields
+
+
+LAYOUT_CLASSES, LAYOUT_BUILDERS, LAYOUT_FIELDS = _layout_vocabulary()
 
 
 def _int_literal(node) -> bool:
@@ -172,53 +188,141 @@ def _planet_offset(n) -> bool:
             and any(_int_literal(s) for s in (n.left, n.right)))
 
 
+def _number_offset(n) -> bool:
+    """A row shifted by a number, ``x[p + 1]``, ``vnom[9 + 3 * n + 2]``: a position within a
+    block counted by hand."""
+    return (isinstance(n, ast.BinOp) and isinstance(n.op, (ast.Add, ast.Sub))
+            and any(_int_literal(s) for s in (n.left, n.right)))
+
+
 def _name(node):
     return node.id if isinstance(node, ast.Name) else node.attr if isinstance(node, ast.Attribute) else None
 
 
+def _root(node):
+    while isinstance(node, (ast.Attribute, ast.Subscript)):
+        node = node.value
+    return node
+
+
 def positional_packing(source: str) -> list[str]:
-    """Every place in ``source`` that packs or reads an array by position: a packed array's
-    column (last index) given by number (``out[b, s, k, 0]``, ``harm[..., 1]``) or by a slice
-    with a numeric bound (``par[P_FL:P_FQ + 1]``); an index computed as a multiple of the
-    number of planets N (``diag[6 * N + 1]``, ``mcs[2 * N + n, 0]``: the blocks of
-    layouts.diag_layout etc.); and index names made by unpacking a range
-    (``P_RB, P_A2, ... = range(14)``)."""
+    """Every place in ``source`` that packs or reads an array by position.
+
+    The packed arrays are found, not listed: an array is packed where the module reads or
+    writes one of its columns (last index) by a name of taichi_wear/layouts.py (a Layout
+    member: ``par[b, P.MU]``; a row of a per-N layout: ``q[dofs.carrier.u]``, ``diag[D.force[m]]``),
+    or makes it with a layout's size or ``pack`` (``np.zeros((B, X.size()))``, ``np.zeros(dofs.size)``).
+    (An array that a module reads by number alone, nowhere by name, is found in a Taichi function
+    only.)  Flagged:
+    * a packed array's column given by number (``out[b, s, k, 0]``, ``harm[..., 1]``), by a
+      slice with a numeric bound (``par[P_FL:P_FQ + 1]``) or by a number offset (``q[:, p + 1]``),
+      and a named row shifted by a number in any array (``x[dofs.sun.x + 2]``);
+    * in a Taichi function or kernel, any array's (a local vector's) last index given by number
+      or by a slice with a numeric bound (``q[8]``, ``kb[8]``), packed or not (the entry of a
+      named block, ``D.friction_power[0]``, and an array's ``shape[k]`` are not columns);
+    * an index computed as a multiple of the number of planets N (``diag[6 * N + 1]``,
+      ``mcs[2 * N + n, 0]``: the blocks of layouts.diag_layout etc.), anywhere;
+    * index names made by unpacking a range (``P_RB, P_A2, ... = range(14)``)."""
+    tree = ast.parse(source)
+    classes = set(LAYOUT_CLASSES)
+    for node in ast.walk(tree):  # aliases: from ..layouts import SampleParam as P (lazy imports too)
+        if isinstance(node, ast.ImportFrom) and (node.module or "").split(".")[-1] == "layouts":
+            classes |= {a.asname or a.name for a in node.names if a.name in LAYOUT_CLASSES}
+    # the per-N layouts a module builds (dofs = ti.static(dof_layout(N))), by the names it binds them to
+    built = {_name(t) for node in ast.walk(tree) if isinstance(node, ast.Assign)
+             and any(isinstance(c, ast.Call) and _name(c.func) in LAYOUT_BUILDERS for c in ast.walk(node.value))
+             for t in node.targets} - {None}
+
+    def layout_name(n) -> bool:
+        return isinstance(n, ast.Attribute) and (
+            n.attr in LAYOUT_FIELDS or isinstance(_root(n), ast.Name) and _root(n).id in classes)
+
+    def named(n) -> bool:  # a layout name anywhere in the expression, nested subscripts included
+        return any(layout_name(x) for x in ast.walk(n))
+
+    def sized(n) -> bool:  # makes or packs an array by a layout: X.pack(...), X.size(), len(X), dofs.size
+        return any(isinstance(c, ast.Call) and (
+            isinstance(c.func, ast.Attribute) and c.func.attr in ("pack", "size") and layout_name(c.func.value)
+            or _name(c.func) == "len" and c.args and named(c.args[0]))
+            or isinstance(c, ast.Attribute) and c.attr == "size" and _name(c.value) in built for c in ast.walk(n))
+
+    def columns(node):
+        idx = node.slice.elts if isinstance(node.slice, ast.Tuple) else [node.slice]
+        return idx, idx[-1]
+
+    packed = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Subscript) and named(columns(node)[1]):
+            packed.add(_name(node.value))
+        elif isinstance(node, (ast.Assign, ast.AnnAssign)) and node.value is not None and sized(node.value):
+            targets = node.targets if isinstance(node, ast.Assign) else [node.target]
+            for t in targets:  # x = ..., self.x = ..., x[:] = ..., a, b = ...
+                for e in t.elts if isinstance(t, (ast.Tuple, ast.List)) else [t]:
+                    packed.add(_name(e.value if isinstance(e, ast.Subscript) else e))
+    packed.discard(None)
+    in_kernel = set()
+    for node in ast.walk(tree):
+        if isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)) and any(
+                isinstance(_root(d), ast.Name) and _root(d).id == "ti" for d in node.decorator_list):
+            in_kernel |= {id(n) for n in ast.walk(node)}
+
+    def by_number(col) -> bool:
+        if isinstance(col, ast.Slice):
+            return any(b is not None and _holds(b, _int_literal) for b in (col.lower, col.upper))
+        return _int_literal(col)
+
     bad = []
-    for node in ast.walk(ast.parse(source)):
+    for node in ast.walk(tree):
         if (isinstance(node, ast.Assign) and isinstance(node.value, ast.Call) and _name(node.value.func) == "range"
                 and any(isinstance(t, (ast.Tuple, ast.List)) for t in node.targets)):
             bad.append(f"{node.lineno}: {ast.unparse(node)}")
         elif isinstance(node, ast.Subscript):
-            idx = node.slice.elts if isinstance(node.slice, ast.Tuple) else [node.slice]
-            col = idx[-1]
-            numbered = _name(node.value) in PACKED and (
-                _int_literal(col) or isinstance(col, ast.Slice) and any(
-                    b is not None and _holds(b, _int_literal) for b in (col.lower, col.upper)))
-            if numbered or any(_holds(i, _planet_offset) for i in idx):
+            idx, col = columns(node)
+            array = _name(node.value)
+            kernel_vector = id(node) in in_kernel and array != "shape" and not layout_name(node.value)
+            if (array in packed and by_number(col) or (array in packed or named(col)) and _number_offset(col)
+                    or kernel_vector and by_number(col) or any(_holds(i, _planet_offset) for i in idx)):
                 bad.append(f"{node.lineno}: {ast.unparse(node)}")
     return bad
 
 
 def test_no_positional_packing_left():
-    """Every packed array and recorded channel is filled and read by its named layout
-    (taichi_wear/layouts.py), in every module of the package: host code, kernels, oracles."""
+    """Every packed array, degree of freedom and recorded channel is filled and read by its
+    named layout (taichi_wear/layouts.py), in every module of the package: host code,
+    kernels, oracles."""
     files = sorted(PKG.rglob("*.py"))
     assert len(files) > 30
     bad = [f"{path.relative_to(ROOT)}:{b}" for path in files for b in positional_packing(path.read_text())]
     assert not bad, "\n".join(bad)
 
 
+# what makes an array packed in the cases below (a module reads it by name somewhere)
+_PACKED_BY = ("from taichi_wear.layouts import SampleParam as P, dof_layout\n"
+              "out[b, s, k, Compliance.BENDING] = cb\nhist[k, ContactSample.PEAK]\nx = harm[..., CosSin.SIN]\n"
+              "self.par[:, P.MU]\ndofs = dof_layout(N)\nq[:, dofs.carrier.u] = 0.0\n")
+
+
 def test_positional_packing_check_catches_numbers():
     """The check itself can fail: each way of packing by position that the layouts replaced
     is found, and reading by layout names is not."""
+    assert positional_packing(_PACKED_BY) == []
     for src in ("out[b, s, k, 0] = cb", "hist[k, 3]", "x = harm[..., -1]", "self.par[:, 2]", "c = par[P_FL:P_FQ + 1]",
                 "rec[4 * N + 3 + n] = diag[n] / fsum", "diag[N * 6] = p_fric", "s = mcs[2 * N + n, CosSin.SIN]",
-                "(P_RB, P_A2, P_INTERNAL) = range(3)", "C_XC, C_HC = range(2)"):
-        assert len(positional_packing(src)) == 1, src
+                "(P_RB, P_A2, P_INTERNAL) = range(3)", "C_XC, C_HC = range(2)",
+                # degrees of freedom (layouts.dof_layout): the host's state, a vector made by its size, a kernel's
+                "q[:, 8] += 1.0", "w = q[b, p + 1]", "f = np.zeros(dofs.size)\nf[2] = t / r",
+                "@ti.func\ndef f(v, kb):\n    return kb[8] * v[dofs.carrier.u]",
+                "@ti.func\ndef f(Q, p: ti.template()):\n    Q[p.zeta] += 1.0\n    Q[p + 1] -= 1.0",
+                "mass[dofs.planet[n].zeta + 2] = m",
+                "@ti.kernel\ndef k(q: ti.types.ndarray()):\n    for b in range(4):\n        q[b, 2] = 0.0"):
+        assert len(positional_packing(_PACKED_BY + src)) == 1, src
     for src in ("out[b, s, k, Compliance.BENDING] = cb", "rec[R.channels[C.load_sharing_static[n]]] = x",
                 "diag[D.friction_power[0]] = p", "tab[:, mt, i0 + 1]", "for m in range(2 * N):\n    pass",
-                "a = wacc[b, flank, j, WearIntegral.P_DT]", "xs = list(range(3))", "k[:, 0] = 1.0"):
-        assert positional_packing(src) == [], src
+                "a = wacc[b, flank, j, WearIntegral.P_DT]", "xs = list(range(3))", "k[:, 0] = 1.0",
+                "q[:, dofs.planet[0].u] = r",
+                "@ti.func\ndef f(x, dofs: ti.template()):\n    return x[dofs.carrier.x] + x.shape[0]",
+                "@ti.func\ndef f(D: ti.template(), diag, tab):\n    return diag[D.force[0]] + tab[0, 1, D.force[0]]"):
+        assert positional_packing(_PACKED_BY + src) == [], src
 
 
 # production modules that import an oracle (a ``reference`` module), each for a stated reason;
@@ -247,7 +351,28 @@ def test_oracles_serve_tests_only():
 def test_dynamics_layouts_tile_their_vectors():
     """The blocks of the recorded channels, a recorded instant and the diagnostics cover their
     vectors once each (no gap, no overlap), the channels lead a recorded instant, and every
-    channel has one name."""
+    channel has one name; so do the bodies' degrees of freedom, the central members' leading
+    (the bearing vectors of the kernel), and each mesh row's coefficients name their DOFs."""
+    from taichi_wear.layouts import Central, CentralDof, CentralDofs, MeshRow, PlanetDof, PlanetDofs, dof_layout
+
+    assert CentralDofs._fields == tuple(c.name.lower() for c in CentralDof)
+    assert PlanetDofs._fields == tuple(c.name.lower() for c in PlanetDof)
+    assert [r.name for r in MeshRow] == ([f"CENTRAL_{c.name}" for c in CentralDof]
+                                         + [f"PLANET_{c.name}" for c in PlanetDof])
+    for N in (1, 3, 4, 5):
+        dofs = dof_layout(N)
+        assert dofs.size == 3 * (N + 3) and len(dofs.planet) == N
+        assert [r for body in (*dofs.central, *dofs.planet) for r in body] == list(range(dofs.size))
+        assert dofs.central == (dofs.sun, dofs.ring, dofs.carrier)
+        for b in Central:  # kb, cb = bearing_k.ravel(): entry j is DOF row j
+            for c in CentralDof:
+                flat = np.ravel_multi_index((b, c), (len(Central), len(CentralDof)))
+                assert dofs.central[b][c] == dofs.bearing[flat] == flat
+        for m in range(2 * N):
+            central, planet = (dofs.sun if m < N else dofs.ring), dofs.planet[m % N]
+            row = dofs.mesh(m)
+            assert row[MeshRow.CENTRAL_U] == central.u and row[MeshRow.PLANET_ZETA] == planet.zeta
+            assert row == tuple(central) + tuple(planet)
     from taichi_wear.dynamics.kernels import channel_names, n_channels, n_diag, n_record
     from taichi_wear.layouts import Block, channel_layout, diag_layout, record_layout
 

@@ -24,8 +24,9 @@ the optimisers simplify floating-point expressions within a sample (1.8x).
 import functools
 
 from ..backend import ti
-from ..layouts import (CosSin, Energy, Excitation as X, GeoScalar as G, MeshInfo as MI, Node, PairContact, PairTable,
-                       RowScalar as R, SampleParam as P, Stat, channel_layout, diag_layout, record_layout)
+from ..layouts import (CosSin, Energy, Excitation as X, GeoScalar as G, MeshInfo as MI, MeshRow as MR, Node,
+                       PairContact, PairTable, RowScalar as R, SampleParam as P, Stat, channel_layout, diag_layout,
+                       dof_layout, record_layout)
 from ..wear.kernels import func_accumulate_pair
 from .rk4 import RK4
 
@@ -55,12 +56,13 @@ def channel_names(n_planets: int) -> list[str]:
     return channel_layout(n_planets).names()
 
 
-# structure of the mesh rows over (central member x, y, u, planet x, y, u): the sliding rows
-# G0, G1 vanish at these entries whatever the geometry, and the nominal velocity is a rotation;
-# the products are skipped at compile time (0.0 * x cannot be folded under strict IEEE rules)
-G0_NZ = (0, 1, 3, 4, 5)
-G1_NZ = (2, 5)
-ROT = (2, 5)
+# structure of the mesh rows over (central member x, y, u, planet zeta, eta, u: layouts.MeshRow,
+# docs/model.md section 4): the sliding rows G0, G1 vanish at the other entries whatever the
+# geometry, and the nominal velocity is a rotation; the products are skipped at compile time
+# (0.0 * x cannot be folded under strict IEEE rules)
+G0_NZ = (MR.CENTRAL_X, MR.CENTRAL_Y, MR.PLANET_ZETA, MR.PLANET_ETA, MR.PLANET_U)
+G1_NZ = (MR.CENTRAL_U, MR.PLANET_U)
+ROT = (MR.CENTRAL_U, MR.PLANET_U)
 
 
 @functools.lru_cache(maxsize=None)
@@ -83,12 +85,12 @@ def integrator(real_name: str = "f64"):
 
     @ti.func
     def mesh_rows(internal: ti.template(), c, s, rg: ti.template()):
-        """Compression row J and sliding rows G0, G1 of one mesh, the closed form of
-        PlanetaryModel.mesh_rows with (c, s) = cos, sin of psi_n -/+ alpha; the structural
-        zeros are compile-time constants."""
-        J = ti.Vector.zero(real, 6)
-        G0 = ti.Vector.zero(real, 6)
-        G1 = ti.Vector.zero(real, 6)
+        """Compression row J and sliding rows G0, G1 of one mesh, each in MeshRow order, the
+        closed form of PlanetaryModel.mesh_rows with (c, s) = cos, sin of psi_n -/+ alpha; the
+        structural zeros are compile-time constants."""
+        J = ti.Vector.zero(real, ti.static(MR.size()))
+        G0 = ti.Vector.zero(real, ti.static(MR.size()))
+        G1 = ti.Vector.zero(real, ti.static(MR.size()))
         if ti.static(not internal):
             J = ti.Vector([-s, c, 1.0, -rg[R.SIN_A_SP], -rg[R.COS_A_SP], 1.0], real)
             G0 = ti.Vector([c, s, 0.0, -rg[R.COS_A_SP], rg[R.SIN_A_SP], -rg[R.L_SP_RP]], real)
@@ -100,11 +102,12 @@ def integrator(real_name: str = "f64"):
         return J, G0, G1
 
     @ti.func
-    def planet_bearing_deflection(x, p: ti.template(), c, s):
+    def planet_bearing_deflection(x, cr: ti.template(), p: ti.template(), c, s):
         """Radial and tangential deflection [m] (or its rate, for x = velocities) of the
-        bearing of the planet whose DOF start at p, between the carrier (x[6:9]) and the
-        planet, planet angle psi with (c, s) = cos, sin psi (Lin & Parker 1999)."""
-        return x[6] * c + x[7] * s - x[p], -x[6] * s + x[7] * c - x[p + 1] + x[8]
+        bearing of the planet whose DOF rows are p (``layouts.PlanetDofs``), between the carrier
+        (rows cr, ``layouts.CentralDofs``) and the planet, planet angle psi with (c, s) = cos,
+        sin psi (Lin & Parker 1999; docs/model.md section 4)."""
+        return x[cr.x] * c + x[cr.y] * s - x[p.zeta], -x[cr.x] * s + x[cr.y] * c - x[p.eta] + x[cr.u]
 
     @ti.func
     def contacts(N: ti.template(), S: ti.template(), excite: ti.template(), b, t, roll_speed, minfo, xi0,
@@ -152,30 +155,32 @@ def integrator(real_name: str = "f64"):
         ``contacts``; every argument is a local copy (``mcs`` [2N, CosSin] of the mesh
         angles, ``pcs`` [N, CosSin] of the planet angles psi_n)."""
         D = ti.static(diag_layout(N, S, wear))
-        ndof = ti.static(3 * (N + 3))
+        dofs = ti.static(dof_layout(N))  # rows of q, v, Q, minv; kb, cb: the central members' (dofs.bearing)
+        ndof = ti.static(dofs.size)
         Q = ti.Vector.zero(real, ndof)
         diag = ti.Vector.zero(real, D.size)
         # input torque on the sun (u = r_bs theta)
-        Q[2] += pl[P.TORQUE] / geo[G.R_SUN]
+        Q[dofs.sun.u] += pl[P.TORQUE] / geo[G.R_SUN]
         # bearings of sun, ring, carrier to ground
-        for j in ti.static(range(9)):
+        for j in ti.static(dofs.bearing):
             Q[j] -= kb[j] * q[j] + cb[j] * v[j]
         # planet bearings on the carrier (Lin & Parker 1999)
         kp = geo[G.K_PLANET]
         cp = geo[G.C_PLANET]
+        cr = ti.static(dofs.carrier)
         for n in ti.static(range(N)):
-            p = ti.static(9 + 3 * n)
+            p = ti.static(dofs.planet[n])
             c = pcs[n, CosSin.COS]
             s = pcs[n, CosSin.SIN]
-            dz, de = planet_bearing_deflection(q, p, c, s)
-            vz, ve = planet_bearing_deflection(v, p, c, s)
+            dz, de = planet_bearing_deflection(q, cr, p, c, s)
+            vz, ve = planet_bearing_deflection(v, cr, p, c, s)
             fz = kp * dz + cp * vz
             fe = kp * de + cp * ve
-            Q[p] += fz
-            Q[p + 1] += fe
-            Q[6] -= fz * c - fe * s
-            Q[7] -= fz * s + fe * c
-            Q[8] -= fe
+            Q[p.zeta] += fz
+            Q[p.eta] += fe
+            Q[cr.x] -= fz * c - fe * s
+            Q[cr.y] -= fz * s + fe * c
+            Q[cr.u] -= fe
         # meshes
         mu = pl[P.MU]
         inv_v0 = pl[P.INV_V0]
@@ -183,20 +188,19 @@ def integrator(real_name: str = "f64"):
         p_damp = 0.0
         for m in ti.static(range(2 * N)):
             mt = ti.static(0 if m < N else 1)
-            # DOF of the central member (sun 0..2 or ring 3..5) and of the planet
-            dofs = ti.static([(0 if m < N else 3) + j for j in range(3)]
-                             + [9 + 3 * (m % N) + j for j in range(3)])
+            # the DOF of each mesh-row coefficient: the central member's (sun or ring), the planet's
+            mesh_dofs = ti.static(dofs.mesh(m))
             J, G0, G1 = mesh_rows(ti.static(m >= N), mcs[m, CosSin.COS], mcs[m, CosSin.SIN], rg)
             delta = 0.0
             ddelta = 0.0
             g0v = 0.0
             g1v = 0.0
-            for j in ti.static(range(6)):
-                delta += J[j] * q[dofs[j]]
-                ddelta += J[j] * v[dofs[j]]
-                vt = v[dofs[j]]
+            for j in ti.static(tuple(MR)):  # the mesh-row coefficients
+                delta += J[j] * q[mesh_dofs[j]]
+                ddelta += J[j] * v[mesh_dofs[j]]
+                vt = v[mesh_dofs[j]]
                 if ti.static(j in ROT):
-                    vt += vnom[dofs[j]]  # sliding includes the nominal rotation
+                    vt += vnom[mesh_dofs[j]]  # sliding includes the nominal rotation
                 if ti.static(j in G0_NZ):
                     g0v += G0[j] * vt
                 if ti.static(j in G1_NZ):
@@ -231,13 +235,13 @@ def integrator(real_name: str = "f64"):
                     diag[D.contacts[S * m + i, PairContact.ROLL]] = rho[m, i]
                     diag[D.contacts[S * m + i, PairContact.FORCE]] = fi
                     diag[D.contacts[S * m + i, PairContact.SLIDE]] = vs
-            for j in ti.static(range(6)):
+            for j in ti.static(tuple(MR)):  # the mesh-row coefficients
                 if ti.static(j in G1_NZ):
-                    Q[dofs[j]] += fr_sum * G0[j] + fr_rho * G1[j] - F * J[j]
+                    Q[mesh_dofs[j]] += fr_sum * G0[j] + fr_rho * G1[j] - F * J[j]
                 elif ti.static(j in G0_NZ):
-                    Q[dofs[j]] += fr_sum * G0[j] - F * J[j]
+                    Q[mesh_dofs[j]] += fr_sum * G0[j] - F * J[j]
                 else:
-                    Q[dofs[j]] -= F * J[j]
+                    Q[mesh_dofs[j]] -= F * J[j]
             diag[D.force[m]] = F
             diag[D.deflection[m]] = delta
             diag[D.stiffness[m]] = k_geo
@@ -258,6 +262,7 @@ def integrator(real_name: str = "f64"):
         C = ti.static(channel_layout(N))
         R = ti.static(record_layout(N, S, wear))
         D = ti.static(diag_layout(N, S, wear))
+        dofs = ti.static(dof_layout(N))
         rec = ti.Vector.zero(real, R.size)
         fsum = 0.0
         ksum = 0.0
@@ -271,23 +276,25 @@ def integrator(real_name: str = "f64"):
         for n in ti.static(range(N)):
             rec[R.channels[C.dte_sp[n]]] = diag[D.deflection[n]]
             rec[R.channels[C.dte_rp[n]]] = diag[D.deflection[N + n]]
-        rec[R.channels[C.sun_velocity_x[0]]] = v[0]
-        rec[R.channels[C.sun_velocity_y[0]]] = v[1]
-        rec[R.channels[C.gear_ratio[0]]] = (w_s + v[2] / geo[G.R_SUN]) / (w_c + v[8] / geo[G.R_CARRIER])
+        rec[R.channels[C.sun_velocity_x[0]]] = v[dofs.sun.x]
+        rec[R.channels[C.sun_velocity_y[0]]] = v[dofs.sun.y]
+        rec[R.channels[C.gear_ratio[0]]] = ((w_s + v[dofs.sun.u] / geo[G.R_SUN])
+                                            / (w_c + v[dofs.carrier.u] / geo[G.R_CARRIER]))
         for n in ti.static(range(N)):
             rec[R.channels[C.load_sharing_dynamic[n]]] = diag[D.force[n]] / fsum
             rec[R.channels[C.load_sharing_static[n]]] = diag[D.stiffness[n]] / ksum
         # power balance (fixed frame): in, out (carrier load), losses
-        t_load = -geo[G.R_CARRIER] * (kb[8] * q[8] + cb[8] * v[8])
-        rec[R.power[Energy.INPUT]] = pl[P.TORQUE] * (w_s + v[2] / geo[G.R_SUN])
-        rec[R.power[Energy.OUTPUT]] = -t_load * (w_c + v[8] / geo[G.R_CARRIER])
+        cu = ti.static(dofs.carrier.u)  # the load shaft's torsion: the carrier's torsional bearing
+        t_load = -geo[G.R_CARRIER] * (kb[cu] * q[cu] + cb[cu] * v[cu])
+        rec[R.power[Energy.INPUT]] = pl[P.TORQUE] * (w_s + v[dofs.sun.u] / geo[G.R_SUN])
+        rec[R.power[Energy.OUTPUT]] = -t_load * (w_c + v[cu] / geo[G.R_CARRIER])
         rec[R.power[Energy.FRICTION]] = diag[D.friction_power[0]]
         p_bear = 0.0
-        for j in ti.static(range(9)):
+        for j in ti.static(dofs.bearing):
             p_bear += cb[j] * v[j] * v[j]
         for n in ti.static(range(N)):
-            p = ti.static(9 + 3 * n)
-            vz, ve = planet_bearing_deflection(v, p, pcs[n, CosSin.COS], pcs[n, CosSin.SIN])
+            p = ti.static(dofs.planet[n])
+            vz, ve = planet_bearing_deflection(v, dofs.carrier, p, pcs[n, CosSin.COS], pcs[n, CosSin.SIN])
             p_bear += geo[G.C_PLANET] * (vz * vz + ve * ve)
         rec[R.power[Energy.DAMPING]] = diag[D.damping_power[0]] + p_bear
         if ti.static(wear):
@@ -449,7 +456,8 @@ def integrator(real_name: str = "f64"):
         integrate: ti.types.ndarray(dtype=ti.i32, ndim=1),  # [B] 1: add the sample's wear integrals (with wear)
         mesh_step: ti.i32,                     # wear integrals of every mesh (1) or of planet 0's (N)
     ):
-        ndof = ti.static(3 * (N + 3))
+        dofs = ti.static(dof_layout(N))  # rows of q_io, v_io, minv, the local state; kb, cb: dofs.bearing
+        ndof = ti.static(dofs.size)
         M = sched.shape[0] - 1
         n_todo = todo.shape[0]
         # iteration w integrates samples todo[w n / W : (w + 1) n / W]: the work is spread
@@ -468,8 +476,8 @@ def integrator(real_name: str = "f64"):
                 pcs_l = ti.Matrix([[cpsi[n], spsi[n]] for n in ti.static(range(N))], real)  # planet angles, [N, CosSin]
                 rg_l = ti.Vector([rg[j] for j in ti.static(range(R.size()))], real)
                 minv_l = ti.Vector([minv[j] for j in ti.static(range(ndof))], real)
-                kb_l = ti.Vector([kb[j] for j in ti.static(range(9))], real)
-                cb_l = ti.Vector([cb[j] for j in ti.static(range(9))], real)
+                kb_l = ti.Vector([kb[j] for j in ti.static(dofs.bearing)], real)
+                cb_l = ti.Vector([cb[j] for j in ti.static(dofs.bearing)], real)
                 geo_l = ti.Vector([geo[j] for j in ti.static(range(G.size()))], real)
                 minfo_l = ti.Matrix([[minfo[mt, j] for j in ti.static(range(MI.size()))] for mt in ti.static(range(2))],
                                     real)
@@ -479,11 +487,11 @@ def integrator(real_name: str = "f64"):
                 w_s = pl[P.SPEED]
                 w_c = w_s / geo_l[G.RATIO]
                 roll_speed = geo_l[G.R_SUN] * (w_s - w_c)  # m/s along the line of action and every flank
-                vnom = ti.Vector.zero(real, ndof)
-                vnom[2] = geo_l[G.R_SUN] * (w_s - w_c)
-                vnom[5] = -geo_l[G.R_RING] * w_c
+                vnom = ti.Vector.zero(real, ndof)  # the nominal rotation (model.nominal_velocity)
+                vnom[dofs.sun.u] = geo_l[G.R_SUN] * (w_s - w_c)
+                vnom[dofs.ring.u] = -geo_l[G.R_RING] * w_c
                 for n in ti.static(range(N)):
-                    vnom[9 + 3 * n + 2] = -geo_l[G.R_SUN] * (w_s - w_c)
+                    vnom[dofs.planet[n].u] = -geo_l[G.R_SUN] * (w_s - w_c)
                 for step in range(n_steps):
                     p_ = step // M
                     j_ = step - p_ * M

@@ -4,17 +4,19 @@ and bearing geometry, linear (mean-stiffness) matrices and static equilibrium.
 Coordinates (Lin & Parker, J. Vib. Acoust. 121 (1999) 316), in a frame turning with the
 carrier, small vibrations about the nominal rotation, gyroscopic and centripetal terms
 neglected as there:
-* bodies 0 sun, 1 ring, 2 carrier, 3 + n planet n (n = 0..N-1, at angle psi_n = 2 pi n/N);
+* bodies sun, ring, carrier, then planet n (n = 0..N-1, at angle psi_n = 2 pi n/N);
 * per body three DOFs: sun, ring, carrier (x, y, u); planet (zeta radial, eta tangential, u);
   u = r theta [m] (r: base radius, carrier: centre distance), rotations counterclockwise,
   the sun turning counterclockwise;
-* DOF index 3 * body + component.
+* every DOF vector and matrix is laid out by ``layouts.dof_layout(N)`` (``PlanetaryModel.dofs``):
+  ``q[dofs.sun.u]``, ``q[dofs.planet[n].zeta]`` (docs/model.md section 4).
 
 Mesh m (m < N: sun-planet of planet m; m >= N: ring-planet of planet m - N) has a
 compression row J (delta = J . q, positive when the teeth press together) and a sliding
 row G(rho) = G0 + rho G1: the tangential velocity of gear 1's contact point relative to
 gear 2's is G . qdot_total, rho [m] the roll distance on gear 1 (sun or ring).  Each row
-holds 6 coefficients: the central member's (x, y, u) then the planet's (zeta, eta, u).
+holds 6 coefficients (``layouts.MeshRow``): the central member's (x, y, u) then the planet's
+(zeta, eta, u), the DOFs ``Dofs.mesh(m)``.
 Derivation from the line-of-action vectors in docs of :func:`mesh_rows`; rigid rotation
 and translation of the whole set leave every delta unchanged and make no sliding (tested).
 """
@@ -26,19 +28,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..layouts import CosSin, RowScalar
-
-SUN, RING, CARRIER = 0, 1, 2
-
-
-def dof(body: int, comp: int) -> int:
-    return 3 * body + comp
+from ..layouts import Central, CentralDof, CosSin, Dofs, MeshRow, PlanetDof, RowScalar, dof_layout
 
 
 @dataclass(frozen=True)
 class PlanetaryModel:
     n_planets: int
-    mass_kg: np.ndarray          # [ndof] diagonal mass (u DOFs: I / r^2)
+    mass_kg: np.ndarray          # [ndof] diagonal mass, laid out by ``dofs`` (u DOFs: I / r^2)
     radius_sun_m: float          # base radii (u = r theta)
     radius_planet_m: float
     radius_ring_m: float
@@ -46,8 +42,8 @@ class PlanetaryModel:
     pressure_angle_sp_rad: float
     pressure_angle_rp_rad: float
     gear_ratio: float            # sun / carrier speed, ring held
-    bearing_k: np.ndarray        # [3, 3] central bodies (x, y, u) to ground [N/m]
-    bearing_c: np.ndarray        # [3, 3] [N s/m]
+    bearing_k: np.ndarray        # [Central, CentralDof] central bodies (x, y, u) to ground [N/m]
+    bearing_c: np.ndarray        # [Central, CentralDof] [N s/m]
     planet_bearing_k: float      # [N/m], radial and tangential
     planet_bearing_c: float
     mesh_mass_kg: tuple[float, float]  # Eq. 16 equivalent masses of sp and rp meshes
@@ -61,19 +57,25 @@ class PlanetaryModel:
         alike, the steady response of planet n is planet 0's delayed by its mesh phase
         gamma_n (``simulate.mesh_phases``: the same on the sun and the ring, by the assembly
         condition), and so is its contact history."""
-        return bool(np.array_equal(self.bearing_k[:, 0], self.bearing_k[:, 1])
-                    and np.array_equal(self.bearing_c[:, 0], self.bearing_c[:, 1]))
+        X, Y = CentralDof.X, CentralDof.Y
+        return bool(np.array_equal(self.bearing_k[:, X], self.bearing_k[:, Y])
+                    and np.array_equal(self.bearing_c[:, X], self.bearing_c[:, Y]))
+
+    @property
+    def dofs(self) -> Dofs:
+        """The degrees of freedom (``layouts.dof_layout``): the rows of every DOF vector."""
+        return dof_layout(self.n_planets)
 
     @property
     def ndof(self) -> int:
-        return 3 * (self.n_planets + 3)
+        return self.dofs.size
 
     @property
     def psi_rad(self) -> np.ndarray:
         return 2 * np.pi * np.arange(self.n_planets) / self.n_planets
 
     def mesh_rows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(J, G0, G1), each [2N, 6], see the module docstring.
+        """(J, G0, G1), each [2N, MeshRow], see the module docstring.
 
         Sun-planet: with psi_sn = psi_n - alpha, the line of action runs along
         d = (-sin psi_sn, cos psi_sn) from the sun's base tangency T_s = r_bs t,
@@ -89,10 +91,10 @@ class PlanetaryModel:
         a_s, a_r = self.pressure_angle_sp_rad, self.pressure_angle_rp_rad
         L_sp = self.radius_carrier_m * math.sin(a_s)
         L_rp = self.radius_carrier_m * math.sin(a_r)
-        J = np.zeros((2 * N, 6))
-        G0 = np.zeros((2 * N, 6))
-        G1 = np.zeros((2 * N, 6))
-        for n, psi in enumerate(self.psi_rad):
+        J = np.zeros((2 * N, MeshRow.size()))
+        G0 = np.zeros((2 * N, MeshRow.size()))
+        G1 = np.zeros((2 * N, MeshRow.size()))
+        for n, psi in enumerate(self.psi_rad):  # each row's coefficients in MeshRow order
             ps = psi - a_s
             J[n] = [-math.sin(ps), math.cos(ps), 1.0, -math.sin(a_s), -math.cos(a_s), 1.0]
             # sun tangential: -rho/r_bs per u_s; planet (subtracted): -(L - rho)/r_bp per u_n
@@ -144,7 +146,8 @@ class PlanetaryModel:
         B = pr.shape[0]
         out = np.zeros((B, 2 * N, X.size()))
         planet = np.r_[np.arange(N), np.arange(N)]
-        out[:, :, X.CONST] = J[:, 3][None] * pr[:, planet] + J[:, 4][None] * pt[:, planet]
+        zeta, eta = MeshRow.PLANET_ZETA, MeshRow.PLANET_ETA
+        out[:, :, X.CONST] = J[:, zeta][None] * pr[:, planet] + J[:, eta][None] * pt[:, planet]
 
         def turning(jx, jy, E, phi):  # (cos th, sin th) coefficients of (jx, jy) . E (cos, sin)(phi + th)
             return E * (jx * np.cos(phi) + jy * np.sin(phi)), E * (-jx * np.sin(phi) + jy * np.cos(phi))
@@ -152,26 +155,24 @@ class PlanetaryModel:
         central_E = np.r_[np.full(N, errors.sun_runout_m), np.full(N, errors.ring_runout_m)]
         central_phi = np.radians(np.r_[np.full(N, errors.sun_runout_phase_deg),
                                        np.full(N, errors.ring_runout_phase_deg)])
-        a, b = turning(J[:, 0], J[:, 1], central_E, central_phi)
+        a, b = turning(J[:, MeshRow.CENTRAL_X], J[:, MeshRow.CENTRAL_Y], central_E, central_phi)
         out[:, :, X.COS_C], out[:, :, X.SIN_C] = a[None], b[None]
         E_p = errors.per_planet("planet_runout_m", N)[planet]
         phi_p = np.radians(errors.per_planet("planet_runout_phase_deg", N))[planet]
-        a, b = turning(J[:, 3], J[:, 4], E_p, phi_p)
+        a, b = turning(J[:, zeta], J[:, eta], E_p, phi_p)
         out[:, :, X.COS_P], out[:, :, X.SIN_P] = a[None], b[None]
         return out
 
     def mesh_dofs(self) -> np.ndarray:
-        """[2N, 6] global DOF index of each coefficient of the mesh rows."""
+        """[2N, MeshRow] global DOF index of each coefficient of the mesh rows (``Dofs.mesh``)."""
         N = self.n_planets
-        idx = np.zeros((2 * N, 6), dtype=np.int32)
-        for n in range(N):
-            for central, m in ((SUN, n), (RING, N + n)):
-                idx[m] = [dof(central, 0), dof(central, 1), dof(central, 2),
-                          dof(3 + n, 0), dof(3 + n, 1), dof(3 + n, 2)]
+        idx = np.zeros((2 * N, MeshRow.size()), dtype=np.int32)
+        for m in range(2 * N):
+            idx[m] = self.dofs.mesh(m)
         return idx
 
     def full_rows(self, rows: np.ndarray) -> np.ndarray:
-        """Scatter [2N, 6] mesh rows into [2N, ndof]."""
+        """Scatter [2N, MeshRow] mesh rows into [2N, ndof]."""
         out = np.zeros((rows.shape[0], self.ndof))
         idx = self.mesh_dofs()
         for m in range(rows.shape[0]):
@@ -179,24 +180,28 @@ class PlanetaryModel:
         return out
 
     def planet_bearing_rows(self) -> np.ndarray:
-        """[N, 2, ndof]: radial and tangential deflection of each planet bearing,
-        delta_zeta = x_c cos psi + y_c sin psi - zeta, delta_eta = -x_c sin psi + y_c cos psi
-        - eta + u_c (Lin & Parker 1999); assembled as C D C^T."""
+        """[N, (PlanetDof.ZETA, PlanetDof.ETA), ndof]: radial and tangential deflection of each
+        planet bearing, delta_zeta = x_c cos psi + y_c sin psi - zeta, delta_eta = -x_c sin psi
+        + y_c cos psi - eta + u_c (Lin & Parker 1999); assembled as C D C^T."""
+        dofs = self.dofs
+        cr = dofs.carrier
         rows = np.zeros((self.n_planets, 2, self.ndof))
         for n, psi in enumerate(self.psi_rad):
             c, s = math.cos(psi), math.sin(psi)
-            rows[n, 0, [dof(CARRIER, 0), dof(CARRIER, 1), dof(3 + n, 0)]] = [c, s, -1.0]
-            rows[n, 1, [dof(CARRIER, 0), dof(CARRIER, 1), dof(CARRIER, 2), dof(3 + n, 1)]] = [-s, c, 1.0, -1.0]
+            p = dofs.planet[n]
+            rows[n, PlanetDof.ZETA, [cr.x, cr.y, p.zeta]] = [c, s, -1.0]
+            rows[n, PlanetDof.ETA, [cr.x, cr.y, cr.u, p.eta]] = [-s, c, 1.0, -1.0]
         return rows
 
     def bearing_matrices(self) -> tuple[np.ndarray, np.ndarray]:
         """Bearing stiffness and damping matrices [ndof, ndof]."""
         K = np.zeros((self.ndof, self.ndof))
         C = np.zeros_like(K)
-        for b in range(3):
-            for c in range(3):
-                K[dof(b, c), dof(b, c)] += self.bearing_k[b, c]
-                C[dof(b, c), dof(b, c)] += self.bearing_c[b, c]
+        for b in Central:
+            for c in CentralDof:
+                j = self.dofs.central[b][c]
+                K[j, j] += self.bearing_k[b, c]
+                C[j, j] += self.bearing_c[b, c]
         for rows in self.planet_bearing_rows():
             for r in rows:
                 K += self.planet_bearing_k * np.outer(r, r)
@@ -213,31 +218,33 @@ class PlanetaryModel:
 
     def nominal_velocity(self, sun_speed_rad_s: float) -> np.ndarray:
         """[ndof] velocities of the nominal rigid motion in the carrier frame [m/s]."""
+        dofs = self.dofs
         v = np.zeros(self.ndof)
         w_c = sun_speed_rad_s / self.gear_ratio
         w_rel = sun_speed_rad_s - w_c
-        v[dof(SUN, 2)] = self.radius_sun_m * w_rel
-        v[dof(RING, 2)] = -self.radius_ring_m * w_c
-        for n in range(self.n_planets):
-            v[dof(3 + n, 2)] = -self.radius_sun_m * w_rel  # r_bp w_p = -r_bs w_rel
+        v[dofs.sun.u] = self.radius_sun_m * w_rel
+        v[dofs.ring.u] = -self.radius_ring_m * w_c
+        for p in dofs.planet:
+            v[p.u] = -self.radius_sun_m * w_rel  # r_bp w_p = -r_bs w_rel
         return v
 
     def rigid_rotation(self) -> np.ndarray:
         """[ndof] displacement of a rigid rotation of the whole set by 1 rad."""
+        dofs = self.dofs
         q = np.zeros(self.ndof)
-        q[dof(SUN, 2)] = self.radius_sun_m
-        q[dof(RING, 2)] = self.radius_ring_m
-        q[dof(CARRIER, 2)] = self.radius_carrier_m
-        for n in range(self.n_planets):
-            q[dof(3 + n, 1)] = self.radius_carrier_m
-            q[dof(3 + n, 2)] = self.radius_planet_m
+        q[dofs.sun.u] = self.radius_sun_m
+        q[dofs.ring.u] = self.radius_ring_m
+        q[dofs.carrier.u] = self.radius_carrier_m
+        for p in dofs.planet:
+            q[p.eta] = self.radius_carrier_m
+            q[p.u] = self.radius_planet_m
         return q
 
     def static_equilibrium(self, k_sp_N_per_m, k_rp_N_per_m, sun_torque_Nm) -> np.ndarray:
         """q solving K q = f for the sun input torque (least squares if K is singular)."""
         K = self.stiffness_matrix(k_sp_N_per_m, k_rp_N_per_m)
         f = np.zeros(self.ndof)
-        f[dof(SUN, 2)] = sun_torque_Nm / self.radius_sun_m
+        f[self.dofs.sun.u] = sun_torque_Nm / self.radius_sun_m
         return np.linalg.lstsq(K, f, rcond=None)[0]
 
 
@@ -260,22 +267,29 @@ def build_model(stage) -> PlanetaryModel:
         rc = geo.centre_distance_m  # operating centre distance: the carrier arm
         alpha_sp, alpha_rp = geo.sp.pressure_angle_rad, geo.rp.pressure_angle_rad  # operating, per mesh
         ratio = geo.gear_ratio
-    bodies = (gs.sun, gs.ring, gs.carrier)
-    radii = (rs, rr, rc)
-    mass = np.zeros(3 * (N + 3))
-    for b, (body, r) in enumerate(zip(bodies, radii)):
-        mass[3 * b: 3 * b + 3] = [body.mass_kg, body.mass_kg, body.inertia_kg_m2 / r**2]
-    for n in range(N):
-        mass[3 * (3 + n): 3 * (3 + n) + 3] = [gs.planet.mass_kg, gs.planet.mass_kg, gs.planet.inertia_kg_m2 / rp**2]
+    dofs = dof_layout(N)
+    # the central members in Central order: body, radius of u = r theta, bearing (lateral, torsional) [N/m]
     br = gs.bearings
-    k = np.array([[br.sun_N_per_m, br.sun_N_per_m, br.sun_torsional_N_per_m],
-                  [br.ring_N_per_m, br.ring_N_per_m, br.ring_torsional_N_per_m],
-                  [br.carrier_N_per_m, br.carrier_N_per_m, br.carrier_torsional_N_per_m]])
-    c = np.zeros((3, 3))
-    for b in range(3):
-        for comp in range(3):
-            zeta = br.carrier_torsional_damping_ratio if (b, comp) == (CARRIER, 2) else br.damping_ratio
-            c[b, comp] = _bearing_damping(k[b, comp], mass[3 * b + comp], zeta)
+    central = {Central.SUN: (gs.sun, rs, br.sun_N_per_m, br.sun_torsional_N_per_m),
+               Central.RING: (gs.ring, rr, br.ring_N_per_m, br.ring_torsional_N_per_m),
+               Central.CARRIER: (gs.carrier, rc, br.carrier_N_per_m, br.carrier_torsional_N_per_m)}
+    mass = np.zeros(dofs.size)
+    k = np.zeros((len(Central), len(CentralDof)))
+    for b, (body, r, lateral, torsional) in central.items():
+        d = dofs.central[b]
+        mass[d.x] = mass[d.y] = body.mass_kg
+        mass[d.u] = body.inertia_kg_m2 / r**2
+        k[b, CentralDof.X] = k[b, CentralDof.Y] = lateral
+        k[b, CentralDof.U] = torsional
+    for p in dofs.planet:
+        mass[p.zeta] = mass[p.eta] = gs.planet.mass_kg
+        mass[p.u] = gs.planet.inertia_kg_m2 / rp**2
+    c = np.zeros_like(k)
+    for b in Central:
+        for comp in CentralDof:
+            torsional_carrier = (b, comp) == (Central.CARRIER, CentralDof.U)
+            zeta = br.carrier_torsional_damping_ratio if torsional_carrier else br.damping_ratio
+            c[b, comp] = _bearing_damping(k[b, comp], mass[dofs.central[b][comp]], zeta)
     m_p = gs.planet.inertia_kg_m2 / rp**2
     m_s = gs.sun.inertia_kg_m2 / rs**2
     m_r = gs.ring.inertia_kg_m2 / rr**2

@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 from scipy import linalg
 
-from .model import CARRIER, RING, SUN, PlanetaryModel, dof
+from .model import PlanetaryModel
 
 
 def natural_modes(model: PlanetaryModel, k_sp_N_per_m: float, k_rp_N_per_m: float):
@@ -21,8 +21,9 @@ def natural_modes(model: PlanetaryModel, k_sp_N_per_m: float, k_rp_N_per_m: floa
 
 def classify(model: PlanetaryModel, phi: np.ndarray, tol: float = 1e-6) -> list[str]:
     """'rotational', 'translational' or 'planet' for each mode shape."""
-    central_t = [dof(b, c) for b in (SUN, RING, CARRIER) for c in (0, 1)]
-    central_r = [dof(b, 2) for b in (SUN, RING, CARRIER)]
+    central = model.dofs.central  # sun, ring, carrier (layouts.dof_layout)
+    central_t = [row for d in central for row in (d.x, d.y)]
+    central_r = [d.u for d in central]
     m = model.mass_kg
     kinds = []
     for j in range(phi.shape[1]):

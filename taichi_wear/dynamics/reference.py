@@ -7,7 +7,6 @@ from __future__ import annotations
 import numpy as np
 
 from ..layouts import Excitation, MeshInfo as MI, SampleParam as P
-from .model import RING, SUN, dof
 from .rk4 import RK4
 
 
@@ -18,6 +17,7 @@ class NumpyDynamics:
         p, m = problem, problem.model
         self.N = m.n_planets
         self.ndof = m.ndof
+        dofs = self.dofs = m.dofs  # the rows of every DOF vector (layouts.dof_layout)
         J, G0, G1 = (p._shared[k] for k in ("J", "G0", "G1"))
         self.Jf, self.G0f, self.G1f = m.full_rows(J), m.full_rows(G0), m.full_rows(G1)
         self.Kb, self.Cb = m.bearing_matrices()
@@ -36,8 +36,8 @@ class NumpyDynamics:
         self.exc = p.excitation_m if p.excite else None
         w = m.nominal_velocity(1.0) * p.par[0, P.SPEED]
         N = self.N
-        self.w_central = np.r_[np.full(N, w[dof(SUN, 2)] / m.radius_sun_m), np.full(N, w[dof(RING, 2)] / m.radius_ring_m)]
-        self.w_planet = w[dof(3, 2)] / m.radius_planet_m
+        self.w_central = np.r_[np.full(N, w[dofs.sun.u] / m.radius_sun_m), np.full(N, w[dofs.ring.u] / m.radius_ring_m)]
+        self.w_planet = w[dofs.planet[0].u] / m.radius_planet_m
 
     def excitation(self, t):
         """eps [B, 2N] and its rate at time t [s] (zero without errors)."""
@@ -56,7 +56,7 @@ class NumpyDynamics:
         """Accelerations [B, ndof] (Eqs. 1-4 with Eq. 20 load sharing and friction)."""
         par, info = self.par, self.info
         Q = -(q @ self.Kb.T) - (v @ self.Cb.T)      # bearings (Kb, Cb symmetric)
-        Q[:, dof(SUN, 2)] += par[:, P.TORQUE] / self.rs  # input torque on the sun
+        Q[:, self.dofs.sun.u] += par[:, P.TORQUE] / self.rs  # input torque on the sun
         eps, deps = self.excitation(t)
         delta, ddelta = q @ self.Jf.T + eps, v @ self.Jf.T + deps  # [B, 2N], with the errors' excitation
         vt = v + self.vnom

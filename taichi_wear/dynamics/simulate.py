@@ -10,7 +10,8 @@ import numpy as np
 
 from ..errors import SpecError
 from ..geometry import N_FLANKS
-from ..layouts import CosSin, Energy, Excitation, GeoScalar, MeshInfo, Node, PairTable, SampleParam, Stat
+from ..layouts import (Central, CentralDof, CosSin, Energy, Excitation, GeoScalar, MeshInfo, Node, PairTable,
+                       SampleParam, Stat)
 from ..stage import SampleInputs, Stage
 from .model import PlanetaryModel, build_model
 
@@ -313,8 +314,8 @@ class DynamicsProblem:
             e = e - self.excitation_m[:, :, Excitation.CONST]
         K = Kb[None] + (J.T[None] * k[:, None, :]) @ J  # [B, ndof, ndof], one matrix per sample
         f = (k * e) @ J
-        f[:, 2] += self.par[:, SampleParam.TORQUE] / m.radius_sun_m  # u_s: DOF 2
-        if m.bearing_k[0, 2] == 0 and m.bearing_k[2, 2] == 0:
+        f[:, m.dofs.sun.u] += self.par[:, SampleParam.TORQUE] / m.radius_sun_m
+        if m.bearing_k[Central.SUN, CentralDof.U] == 0 and m.bearing_k[Central.CARRIER, CentralDof.U] == 0:
             # sun and carrier both free to turn (the gearbox's own rotation is a zero mode,
             # e.g. Lin & Parker's example): K is singular, take the least-squares solution
             return np.stack([np.linalg.lstsq(K[b], f[b], rcond=None)[0] for b in range(self.batch)])
@@ -420,6 +421,7 @@ class DynamicsProblem:
             q_io=q, v_io=v, par=c(self.par),
             tab=c(PairTable.pack(stiffness=self.tables.per_mesh(self.tables.k_N_per_m, N),
                                  error=self.tables.per_mesh(self.tables.e_m, N))), exc=c(self.excitation_m),
+            # kb, cb: the central members' bearings, [Dofs.bearing] (the rows of their DOFs, which lead)
             mcs=c(self._row_cs), rg=c(self._row_scalars), minv=c(1.0 / m.mass_kg), kb=c(m.bearing_k.ravel()),
             cb=c(m.bearing_c.ravel()), geo=c(self.geo), minfo=c(self.tables.info), xi0=c(self.xi0),
             cpsi=c(np.cos(m.psi_rad)), spsi=c(np.sin(m.psi_rad)), sched=c(sched),
