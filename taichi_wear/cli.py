@@ -239,9 +239,9 @@ def modes(
     stage = _stage(gearset, set_)
     from .dynamics.model import build_model
     from .dynamics.modes import mode_table
-    from .dynamics.simulate import mesh_tables
+    from .dynamics.simulate import unworn_tables
 
-    k = mesh_tables(stage).mean_mesh_stiffness_N_per_m()[0]
+    k = unworn_tables(stage).mean_mesh_stiffness_N_per_m()[0]
     table = mode_table(build_model(stage), float(k[0]), float(k[1]))
     if as_json:
         sys.stdout.write(json.dumps({"mean_mesh_stiffness_sp_N_per_m": float(k[0]),

@@ -282,3 +282,17 @@ def test_tables_of_a_subset_equal_the_batch_rows_bit_for_bit():
     assert np.array_equal(full.k_N_per_m[rows], sub.k_N_per_m) and np.array_equal(full.e_m[rows], sub.e_m)
     merged = mesh_tables(stage, dev, contact_load_N=load * 1.1).with_rows(rows, sub)
     assert np.array_equal(merged.k_N_per_m[rows], full.k_N_per_m[rows])
+
+
+def test_the_unworn_tables_are_computed_once_per_stage():
+    """The RK4 stability check, a dynamics problem and the stiffness report read the stage's one
+    table of the unworn set; a batch of them repeats it, bit for bit what the stiffness kernel
+    gives for the batch (each sample's table depends on its own deviation alone)."""
+    from taichi_wear.dynamics.simulate import mesh_tables, unworn_tables
+
+    stage = Stage.build(load_gearset("chen2023"))
+    assert unworn_tables(stage) is unworn_tables(stage)
+    batch = mesh_tables(stage, batch=3)
+    again = unworn_tables(stage, 3)
+    np.testing.assert_array_equal(again.k_N_per_m, batch.k_N_per_m)
+    np.testing.assert_array_equal(again.e_m, batch.e_m)

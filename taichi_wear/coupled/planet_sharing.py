@@ -44,12 +44,12 @@ CASES = {
 def static_load_factor(stage: Stage, pin_tangential_m) -> float:
     """K_gamma of the sun-planet meshes in the static state (mean mesh stiffnesses, unworn)
     with tangential pin errors ``pin_tangential_m`` [N] (m) at the gear set's torque."""
-    from ..dynamics.simulate import DynamicsProblem, mesh_tables
+    from ..dynamics.simulate import DynamicsProblem, unworn_tables
     from ..layouts import Excitation
 
     N = stage.n_planets
     e = np.asarray(pin_tangential_m, dtype=float)[None]
-    prob = DynamicsProblem(stage, mesh_tables(stage), SampleInputs.from_gearset(
+    prob = DynamicsProblem(stage, unworn_tables(stage), SampleInputs.from_gearset(
         stage.gearset, 1, pin_tangential_m=e, pin_radial_m=np.zeros_like(e)))
     J = prob.model.full_rows(prob.model.mesh_rows()[0])
     F = (prob.k_mesh * (prob.static_state() @ J.T + prob.excitation_m[:, :, Excitation.CONST] - prob.e_mesh))[0, :N]

@@ -33,12 +33,12 @@ def flops_per_step(n_planets: int, slots: int) -> float:
 def _problem(batch: int, precision: str = "f64", arch: str = "cpu"):
     from ..gearset import load_gearset
     from ..stage import SampleInputs, Stage
-    from .simulate import DynamicsProblem, mesh_tables
+    from .simulate import DynamicsProblem, unworn_tables
 
     stage = Stage.build(load_gearset("chen2023"))
     rng = np.random.default_rng(1)
     inputs = SampleInputs.from_gearset(stage.gearset, batch, friction_coefficient=rng.uniform(0.1, 0.2, batch))
-    return DynamicsProblem(stage, mesh_tables(stage, batch=batch), inputs, precision=precision, arch=arch)
+    return DynamicsProblem(stage, unworn_tables(stage, batch), inputs, precision=precision, arch=arch)
 
 
 REPEATS = 3  # each rate is the best of this many timings: a shared machine only ever slows a run

@@ -96,6 +96,18 @@ class MeshTables:
 RELIEF_TABLE_POINTS = 641  # flank points of an unworn relieved profile (15 um: the relief kink to < 1 % of a base pitch, stiffness.report)
 
 
+def unworn_tables(stage: Stage, batch: int = 1) -> MeshTables:
+    """The mesh tables of the unworn set at its nominal load (its profile modifications, if
+    any, the whole deviation) for ``batch`` samples: computed once per stage
+    (:meth:`~taichi_wear.stage.Stage.once`) and repeated, each sample's table depending on its
+    own deviation alone."""
+    one = stage.once("unworn_tables", lambda: mesh_tables(stage))
+    if batch == 1:
+        return one
+    return MeshTables(np.repeat(one.k_N_per_m, batch, axis=0), np.repeat(one.e_m, batch, axis=0), one.info,
+                      one.pitch_roll_m, one.planets)
+
+
 def mesh_tables(stage: Stage, deviation_m: np.ndarray | None = None, n_table: int = DEFAULT_TABLE_POINTS,
                 batch: int = 1, n_quadrature: int = 32, contact_load_N=None, planets: int = 1) -> MeshTables:
     """Tables for an involute stage (TVMS of the worn profiles, paper Sec. 2.2) or a lumped
@@ -191,7 +203,7 @@ def min_stable_steps(stage: Stage, stability_limit: float = 2.5, speed_rpm: floa
     from .modes import natural_modes
 
     gs = stage.gearset
-    tab = mesh_tables(stage)
+    tab = unworn_tables(stage)
     k, _ = tab.period_curves(64)
     kmax = k.sum(-1).max(-1)[0]  # [2] stiffest instant of each mesh
     m = build_model(stage)
@@ -253,7 +265,7 @@ class DynamicsProblem:
         gs = stage.gearset
         self.stage, self.gs = stage, gs
         self.model: PlanetaryModel = build_model(stage)
-        self.tables = tables if tables is not None else mesh_tables(stage, batch=batch)
+        self.tables = tables if tables is not None else unworn_tables(stage, batch)
         B = self.tables.k_N_per_m.shape[0] // self.tables.planets
         self.inputs = inputs if inputs is not None else SampleInputs.from_gearset(gs, B)
         self.precision = precision
