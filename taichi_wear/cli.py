@@ -11,6 +11,7 @@ import enum
 import functools
 import json
 import sys
+import warnings
 from pathlib import Path
 from typing import List, Optional
 
@@ -20,7 +21,7 @@ from typer.core import TyperGroup
 
 from . import __version__, choices
 from . import limits as L
-from .errors import SpecError, short_repr
+from .errors import InputWarning, SpecError, one_line
 from .geometry import FLANK_NAMES
 
 # library parameter names -> the command-line flag a user typed
@@ -90,17 +91,35 @@ def fail(message: str) -> None:
     raise typer.Exit(2)
 
 
+def _one_line_warnings(default):
+    """A ``warnings.showwarning`` that shows the library's own warnings
+    (:class:`~taichi_wear.errors.InputWarning`) as one line on stderr and any other as
+    ``default`` does (a foreign warning on valid input is a defect to fix where it arises, not
+    to hide here)."""
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, InputWarning):
+            typer.echo(f"warning: {one_line(message)}", err=True)
+        else:
+            default(message, category, filename, lineno, file, line)
+
+    return show
+
+
 def cli_errors(fn):
     """The one error wrapper: library errors, bad paths and unreadable files become one line
-    on stderr and exit code 2 (a library key that is a command-line flag is shown as the flag)."""
+    on stderr and exit code 2 (a library key that is a command-line flag is shown as the flag);
+    the library's warnings one line each (:func:`_one_line_warnings`), each once per command."""
 
     @functools.wraps(fn)
     def wrapper(*args, **kwargs):
         try:
-            return fn(*args, **kwargs)
+            with warnings.catch_warnings():
+                warnings.simplefilter("default", InputWarning)  # once per command (also in SMC rounds)
+                warnings.showwarning = _one_line_warnings(warnings.showwarning)
+                return fn(*args, **kwargs)
         except SpecError as exc:
-            key = FLAGS.get(exc.key, exc.key)
-            fail(f"{key} = {short_repr(exc.value)}: {exc.reason}")
+            fail(exc.line(FLAGS.get(exc.key, exc.key)))
         except OSError as exc:
             where = f"{exc.filename}: " if exc.filename else ""
             fail(f"{where}{exc.strerror or exc}")
@@ -136,11 +155,17 @@ JSON_OPT = typer.Option(False, "--json", help="Print one JSON object on stdout."
 
 
 def _stage(gearset: str, overrides: Optional[List[str]]):
-    """The stage of a gear set with ``--set`` overrides (schema, then physics check)."""
-    from .gearset import load_gearset
+    """The stage of a gear set with ``--set`` overrides (schema, then physics check); an
+    error names the ``--set`` key or the gear-set file's (:func:`taichi_wear.gearset.locate_error`)."""
+    from .gearset import load_gearset, locate_error
     from .stage import Stage
 
-    return Stage.build(load_gearset(gearset, overrides or []))
+    overrides = overrides or []
+    try:
+        return Stage.build(load_gearset(gearset, overrides))
+    except SpecError as exc:
+        # a --set key as the user typed it after --set; malformed overrides (key "overrides") as --set
+        raise locate_error(exc, gearset, overrides, "--gearset", lambda key: key) from None
 
 
 def _metadata(gs) -> dict:

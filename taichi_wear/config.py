@@ -15,7 +15,7 @@ from pathlib import Path
 
 from pydantic import BaseModel, ConfigDict, ValidationError
 
-from .errors import SpecError
+from .errors import NO_VALUE, SpecError
 
 
 class Strict(BaseModel):
@@ -24,28 +24,76 @@ class Strict(BaseModel):
     model_config = ConfigDict(extra="forbid", strict=True, frozen=True, allow_inf_nan=False)
 
 
-def translate(err: ValidationError, prefix: str = "", drop=frozenset(), root: str = "spec") -> SpecError:
-    """The first error of a validation as a :class:`SpecError`: the dotted key (``prefix``
-    first, the tags of tagged unions in ``drop`` left out; ``root`` when there is no key),
-    the value given and the reason."""
+def _entries(n) -> str:
+    return f"{n} entr{'y' if n == 1 else 'ies'}"
+
+
+# pydantic's error types in plain words (what a TOML file should hold instead); a type not
+# listed keeps pydantic's message with "Input should" read as "must" (:func:`_reason`)
+_PLAIN = {
+    "extra_forbidden": lambda e: "unknown key",
+    "missing": lambda e: "missing required key",
+    "finite_number": lambda e: "must be a finite number",
+    "float_type": lambda e: "must be a number" + (" (not a quoted string)" if isinstance(e.get("input"), str) else ""),
+    "float_parsing": lambda e: "must be a number",
+    "int_type": lambda e: "must be a whole number (an integer" + (", written without a decimal point)"
+                                                                 if isinstance(e.get("input"), float) else ")"),
+    "int_from_float": lambda e: "must be a whole number (an integer)",
+    "int_parsing": lambda e: "must be a whole number (an integer)",
+    "bool_type": lambda e: "must be true or false",
+    "string_type": lambda e: "must be a quoted string",
+    "list_type": lambda e: "must be a list, e.g. [1.0, 2.0]",
+    "dict_type": lambda e: "must be a table ([section] or {key = value, ...})",
+    "model_type": lambda e: "must be a table ([section] or {key = value, ...})",
+    "model_attributes_type": lambda e: "must be a table ([section] or {key = value, ...})",
+    "literal_error": lambda e: f"must be one of {e['ctx']['expected']}",
+    "greater_than": lambda e: f"must be > {e['ctx']['gt']}",
+    "greater_than_equal": lambda e: f"must be >= {e['ctx']['ge']}",
+    "less_than": lambda e: f"must be < {e['ctx']['lt']}",
+    "less_than_equal": lambda e: f"must be <= {e['ctx']['le']}",
+    "too_short": lambda e: f"needs at least {_entries(e['ctx']['min_length'])}, has {e['ctx']['actual_length']}",
+    "too_long": lambda e: f"takes at most {_entries(e['ctx']['max_length'])}, has {e['ctx']['actual_length']}",
+    "value_error": lambda e: str(e["ctx"]["error"]) if "error" in e.get("ctx", {}) else e["msg"],
+    "assertion_error": lambda e: str(e["ctx"]["error"]) if "error" in e.get("ctx", {}) else e["msg"],
+}
+
+
+def _reason(e: dict) -> str:
+    plain = _PLAIN.get(e["type"])
+    return plain(e) if plain is not None else e["msg"].replace("Input should", "must")
+
+
+def translate(err: ValidationError, prefix: str = "", drop=frozenset(), root: str = "spec", tags=None) -> SpecError:
+    """The first error of a validation as a :class:`SpecError` in plain words (no validation
+    library's phrasing reaches the user): the dotted key (``prefix`` first, the tags of tagged
+    unions in ``drop`` left out; ``root`` when there is no key), the value given and the
+    reason.  A tagged union's missing or unknown tag is reported at the tag's own key, with
+    its choices (``tags``: {discriminator: choices} for the missing case, where pydantic
+    lists none)."""
     e = err.errors()[0]
     loc = [str(p) for p in e["loc"] if str(p) not in drop]
+    if e["type"] in ("union_tag_invalid", "union_tag_not_found"):  # reported at the tag's key
+        disc = str(e["ctx"]["discriminator"]).strip("'")
+        loc.append(disc)
     key = ".".join(([prefix] if prefix else []) + loc) or root
-    if e["type"] == "extra_forbidden":
-        return SpecError(key, e.get("input"), "unknown key")
+    if e["type"] == "union_tag_invalid":
+        given = e["input"].get(disc, e["ctx"]["tag"]) if isinstance(e.get("input"), dict) else e["ctx"]["tag"]
+        return SpecError(key, given, f"unknown {disc}: one of {e['ctx']['expected_tags']}")
+    if e["type"] == "union_tag_not_found":
+        known = (tags or {}).get(disc)
+        return SpecError(key, NO_VALUE, "missing required key" + (f" (one of {', '.join(map(repr, known))})"
+                                                                 if known else ""))
     if e["type"] == "missing":
-        return SpecError(key, None, "missing required key")
-    if e["type"] == "finite_number":
-        return SpecError(key, e.get("input"), "must be a finite number")
-    return SpecError(key, e.get("input"), e["msg"].removeprefix("Value error, "))
+        return SpecError(key, NO_VALUE, "missing required key")
+    return SpecError(key, e.get("input"), _reason(e))
 
 
-def validate(model: type[BaseModel], data, prefix: str = "", drop=frozenset(), root: str = "spec"):
+def validate(model: type[BaseModel], data, prefix: str = "", drop=frozenset(), root: str = "spec", tags=None):
     """``model.model_validate(data)``, its first error translated (:func:`translate`)."""
     try:
         return model.model_validate(data)
     except ValidationError as err:
-        raise translate(err, prefix, drop, root) from None
+        raise translate(err, prefix, drop, root, tags) from None
 
 
 def read_toml(path, key: str) -> tuple[dict, str]:

@@ -288,17 +288,51 @@ def apply_overrides(data: dict, overrides) -> dict:
     return out
 
 
+def _builtin(name_or_path) -> Path | None:
+    """The file of a built-in set named ``name_or_path`` (None: not a built-in name)."""
+    path = GEARSET_DIR / f"{name_or_path}.toml"
+    return path if not Path(name_or_path).suffix and path.exists() else None
+
+
 def read_gearset_data(name_or_path: str | Path) -> dict:
     """Raw TOML mapping of a built-in set (by name) or of a file (by path)."""
-    path = Path(name_or_path)
-    if not path.suffix and (GEARSET_DIR / f"{name_or_path}.toml").exists():
-        path = GEARSET_DIR / f"{name_or_path}.toml"
+    path = _builtin(name_or_path) or Path(name_or_path)
     if not path.is_file():
         raise SpecError(
             "gearset", str(name_or_path),
             f"no such file or built-in set (built-in: {', '.join(builtin_gearsets())})",
         )
-    return read_toml(path, "gearset")[0]
+    data = read_toml(path, "gearset")[0]
+    if not data:  # else "name: missing required key", as if the file had been read and were wrong
+        raise SpecError("gearset", str(name_or_path), "the gear-set file is empty (no keys; the built-in sets "
+                        f"in {GEARSET_DIR} show the layout)")
+    return data
+
+
+def override_keys(overrides) -> list[str]:
+    """The dotted keys of overrides as :func:`apply_overrides` takes them."""
+    if isinstance(overrides, dict):
+        return list(overrides)
+    return [item.partition("=")[0].strip() for item in overrides]
+
+
+def locate(key: str, name_or_path, overrides, file_key: str, override_key) -> str:
+    """Where the gear-set key ``key`` (of :func:`load_gearset`'s errors or of the stage's
+    physics check) was written: ``file_key`` (the option or spec key naming the gear set) for
+    a file that cannot be read; ``override_key(key)`` for a key an override set, a section
+    holding one or a setting within one (and for malformed overrides, key ``overrides``);
+    otherwise the key in the gear-set file, with the file named (a built-in set by its name)."""
+    touched = any(o == key or o.startswith(key + ".") or key.startswith(o + ".") for o in override_keys(overrides))
+    if key == "gearset":
+        return file_key
+    if key == "overrides" or touched:
+        return override_key(key)
+    return f"{'built-in gear set' if _builtin(name_or_path) else 'gear-set file'} {name_or_path}: {key}"
+
+
+def locate_error(exc: SpecError, name_or_path, overrides, file_key: str, override_key) -> SpecError:
+    """``exc`` keyed where its value was written (:func:`locate`)."""
+    return SpecError(locate(exc.key, name_or_path, overrides, file_key, override_key), exc.value, exc.reason)
 
 
 def build_gearset(data: dict) -> InvoluteGearSet | LumpedGearSet:
@@ -312,7 +346,8 @@ def build_gearset(data: dict) -> InvoluteGearSet | LumpedGearSet:
     for key in Errors.PER_PLANET:
         v = getattr(gs.errors, key)
         if v and len(v) != gs.n_planets:
-            raise SpecError(f"errors.{key}", v, f"needs one value per planet ({gs.n_planets}) or none")
+            raise SpecError(f"errors.{key}", v, f"has {len(v)} values: needs one per planet, {gs.n_planets} "
+                            f"(p0 ... p{gs.n_planets - 1}), or none")
     return gs
 
 

@@ -92,6 +92,12 @@ K_FREE_HORIZON_M2_PER_N = Range(0.0, 1e-2, "k x cycles at end of life: 1e-20 m^2
                                  "a gear set lives ~1e-10", low_open=True)
 DTE_STD_GROWTH = Range(1.0, 1e3, "a factor on the unworn s-p DTE std", low_open=True)
 
+# the spread of a lognormal input, sigma = std of ln x: 5 is a factor e^5 ~ 150 per standard deviation
+# (1e8 over +-2 sigma), wider than any measured scatter (wear coefficients of one material pair: 0.2-1,
+# paper Table 3: 0.22); beyond it exp(sigma z) overflows in the tails
+LOG_SIGMA = Range(0.0, 5.0, "the standard deviation of ln x: 5 is a factor 150 per standard deviation, wider "
+                  "than any measured scatter (paper Table 3: 0.22)", low_open=True)
+
 # --- resolution of the coupled loop ----------------------------------------------------------
 MAX_INCREMENT_M = Range(1e-9, 1e-5, "largest wear increment per stage: above 10 um one stage would run a whole life "
                         "at the unworn wear rate; below 1 nm the stage budget runs out")

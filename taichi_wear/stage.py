@@ -102,7 +102,9 @@ class SampleInputs:
 
 
 PIN_FIELDS = ("pin_radial_m", "pin_tangential_m")
-PIN_INPUT = re.compile(r"^pin_(?P<dir>radial|tangential)_p(?P<n>[0-9])_m$")
+# planet n of any set (a number without leading zeros): whether the set has planet n is the
+# campaign's physics check (campaign.run.check_campaign), which knows the set
+PIN_INPUT = re.compile(r"^pin_(?P<dir>radial|tangential)_p(?P<n>0|[1-9][0-9]*)_m$")
 MAX_PLANETS = 8  # gearset._Common.n_planets
 
 
@@ -123,6 +125,15 @@ SAMPLED_INPUTS = {
     "relief_scale": L.RELIEF_SCALE,
     **{key: L.PIN_ERROR_M for key in pin_inputs(MAX_PLANETS)},
 }
+
+
+def input_range(key: str) -> L.Range | None:
+    """The physical range of a per-sample input (None: not one); a pin error of any planet
+    number has the pin errors' range, whether the gear set has that planet is checked when the
+    campaign opens."""
+    return SAMPLED_INPUTS.get(key) or (L.PIN_ERROR_M if PIN_INPUT.match(key) else None)
+
+
 assert set(SAMPLED_INPUTS) == ({f.name for f in fields(SampleInputs)} - {"input_speed_rpm", *PIN_FIELDS}
                                | set(pin_inputs(MAX_PLANETS)))
 

@@ -20,14 +20,15 @@ import os
 import platform
 import shutil
 import time
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 
-from ..errors import SpecError
+from ..errors import NO_VALUE, InputWarning, SpecError
 from .design import build_design, check_drawn_values
-from .spec import CampaignSpec, gearset_key, gearset_of, parse_spec
+from .spec import CampaignSpec, gearset_error, gearset_location, gearset_of, parse_spec
 
 
 def resolved(spec: CampaignSpec) -> dict:
@@ -112,12 +113,13 @@ def stage_of(spec: CampaignSpec):
     try:
         return Stage.build(gs)
     except SpecError as exc:
-        raise SpecError(gearset_key(exc.key), exc.value, exc.reason) from None
+        raise gearset_error(spec, exc) from None
 
 
 def check_campaign(spec: CampaignSpec):
     """The physics check of a campaign, run once when it opens, before anything is written:
-    the stage builds, a sampled pin error names a planet the set has, a sampled relief scale
+    the stage builds, a sampled pin error names a planet the set has (and a warning says which
+    of the gear set's pin errors it replaces), a sampled relief scale
     has a relief to scale, RK4 is stable at the
     slowest operating point, and every value the distributions draw lies in its input's
     physical range.  Returns the stage."""
@@ -126,13 +128,22 @@ def check_campaign(spec: CampaignSpec):
     from ..stage import PIN_INPUT
 
     stage = stage_of(spec)
+    N = stage.n_planets
     for key in spec.inputs:
         m = PIN_INPUT.match(key)
-        if m and int(m["n"]) >= stage.n_planets:
-            raise SpecError(f"inputs.{key}", spec.inputs[key].distribution,
-                            f"the gear set has {stage.n_planets} planets (p0 ... p{stage.n_planets - 1})")
+        if not m:
+            continue
+        if int(m["n"]) >= N:
+            raise SpecError(f"inputs.{key}", NO_VALUE, f"no planet {m['n']}: the gear set {stage.gearset.name!r} has {N} "
+                            f"planets (pin inputs pin_{m['dir']}_p0_m ... pin_{m['dir']}_p{N - 1}_m)")
+        field = f"pin_{m['dir']}_m"
+        given = getattr(stage.gearset.errors, field)
+        if given:  # the per-sample input replaces the gear set's value for its planet: say so
+            n = int(m["n"])
+            warnings.warn(f"inputs.{key} replaces {gearset_location(spec, f'errors.{field}')}[{n}] = {given[n]:g} m "
+                          f"(planet {n}) in every sample", InputWarning, stacklevel=2)
     if "relief_scale" in spec.inputs and not stage.has_relief:
-        raise SpecError("inputs.relief_scale", spec.inputs["relief_scale"].distribution,
+        raise SpecError("inputs.relief_scale", NO_VALUE,
                         "the gear set has no profile modifications to scale ([modifications] in the gear set)")
     slowest = min(b.speed_rpm for b in spec.duty.bin) if spec.duty is not None else None
     check_stable_steps(stage, spec.simulation.steps_per_period, "simulation.steps_per_period", speed_rpm=slowest)

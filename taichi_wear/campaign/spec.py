@@ -14,7 +14,7 @@ import re
 
 import numpy as np
 from pathlib import Path
-from typing import Annotated, Literal, Optional, Union
+from typing import Annotated, Any, Literal, Optional, Union
 
 from pydantic import Field, model_validator
 
@@ -23,15 +23,14 @@ from ..choices import PRECISIONS, SAMPLING, STAGE_UPDATES, WEAR_MODELS
 from ..config import Strict, read_toml, validate
 from ..coupled.duty import DutyTable
 from ..coupled.loop import WearSettings
-from ..errors import SpecError
-from ..stage import PIN_INPUT, SAMPLED_INPUTS
+from ..errors import NO_VALUE, SpecError
+from ..stage import PIN_INPUT, SAMPLED_INPUTS, input_range
 
 _W = WearSettings()  # the library's defaults of a coupled run
 
 Positive = Annotated[float, Field(gt=0)]
 NAME_RE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.-]{0,99}$")
-DISTRIBUTION_TAGS = frozenset({"fixed", "uniform", "normal", "truncated_normal", "lognormal", "empirical", "fit",
-                               "grid", "listed"})
+DISTRIBUTION_TAGS = ("fixed", "uniform", "normal", "truncated_normal", "lognormal", "empirical", "fit", "grid", "listed")
 
 
 class Fixed(Strict):
@@ -71,7 +70,7 @@ class LogNormal(Strict):
 
     distribution: Literal["lognormal"]
     median: Positive
-    sigma: Positive
+    sigma: L.LOG_SIGMA.float_type
 
 
 class Empirical(Strict):
@@ -94,10 +93,14 @@ class FitToData(Strict):
         from scipy import stats
 
         x = np.asarray(self.data, dtype=float)
+        if np.ptp(x) == 0:
+            raise ValueError("the data do not vary: there is no spread to fit (use distribution = \"fixed\")")
         if self.family == "lognormal":
             if np.any(x <= 0):
                 raise ValueError("lognormal data must be positive")
             sigma, _, median = stats.lognorm.fit(x, floc=0)
+            if not L.LOG_SIGMA.ok(sigma):
+                raise ValueError(f"the fitted lognormal has sigma = {sigma:.4g}, {L.LOG_SIGMA.message()}")
             return LogNormal(distribution="lognormal", median=float(median), sigma=float(sigma))
         mean, std = stats.norm.fit(x)
         return Normal(distribution="normal", mean=float(mean), std=float(std))
@@ -124,7 +127,10 @@ Distribution = Annotated[Union[Fixed, Uniform, Normal, TruncatedNormal, LogNorma
 
 class GearsetRef(Strict):
     name: str = "chen2023"
-    overrides: dict[str, Union[float, int, bool, str]] = {}
+    # any gear-set key (dotted) and its value, of the type the gear set's schema gives that
+    # key (a number, a bool, a string, a list per planet): the gear set validates them
+    # (gearset_of), naming the override's key; parse_spec refuses a nested table first
+    overrides: dict[str, Any] = {}
 
 
 class Life(Strict):
@@ -189,35 +195,64 @@ class CampaignSpec(Strict):
     duty: Optional[DutyTable] = None  # a load spectrum: its bins replace the gear set's operating point
 
 
+def _check_overrides(data: dict) -> None:
+    """Refuse a nested table among ``[gearset.overrides]`` before validation: an unquoted
+    dotted key (``errors.pin_tangential_m = ...``) is read by TOML as tables within tables,
+    and the gear set's own key would then be lost."""
+    ref = data.get("gearset")
+    overrides = ref.get("overrides") if isinstance(ref, dict) else None
+    for key, value in (overrides.items() if isinstance(overrides, dict) else ()):
+        path = [key]
+        while isinstance(value, dict) and value:  # down to the first leaf, to quote its key whole
+            sub, value = next(iter(value.items()))
+            path.append(sub)
+        if isinstance(value, dict) or len(path) > 1:
+            dotted = ".".join(path)
+            raise SpecError(f"gearset.overrides.{dotted}", NO_VALUE if isinstance(value, dict) else value,
+                            f"an unquoted dotted key, which TOML reads as nested tables; quote it: "
+                            f'"{dotted}" = ...')
+
+
+def _spread_range(key: str, dist, rng: L.Range) -> None:
+    """The spread of a normal or truncated normal against its input's physical range: a
+    standard deviation wider than the whole range puts most draws outside it (a unit slip)."""
+    std = getattr(dist, "std", None)
+    if std is not None and not std <= rng.high - rng.low:
+        raise SpecError(f"{key}.std", std, f"wider than the whole physical range {rng.describe()} of the input "
+                        f"({rng.reason})")
+
+
 def parse_spec(data: dict) -> CampaignSpec:
     """Validate a mapping into a spec: keys, types, choices and the physical range of every
     value given (the schema; cheap, pure, no Taichi).  What needs the gear set and its physics
-    (the stage build, RK4 stability, the values a distribution draws) is checked once, when a
-    campaign opens (:func:`taichi_wear.campaign.run.check_campaign`)."""
+    (the stage build, the planets a pin input names, RK4 stability, the values a distribution
+    draws) is checked once, when a campaign opens (:func:`taichi_wear.campaign.run.check_campaign`)."""
     if isinstance(data.get("name"), str) and not NAME_RE.match(data["name"]):
         raise SpecError("name", data["name"], "letters, digits, '_', '.', '-' only, not starting with '.' "
                         "(the result set is written to OUT/<name>/)")
     for key in data.get("inputs", {}) if isinstance(data.get("inputs"), dict) else ():
-        if key not in SAMPLED_INPUTS:
+        if input_range(key) is None:
             names = [k for k in SAMPLED_INPUTS if not PIN_INPUT.match(k)] + ["pin_radial_p<n>_m", "pin_tangential_p<n>_m"]
-            raise SpecError(f"inputs.{key}", data["inputs"][key], "cannot be sampled per sample (one of "
+            raise SpecError(f"inputs.{key}", NO_VALUE, "cannot be sampled per sample (one of "
                             f"{', '.join(names)}); shared settings go in [gearset.overrides]")
-    spec = validate(CampaignSpec, data, drop=DISTRIBUTION_TAGS)
+    _check_overrides(data)
+    spec = validate(CampaignSpec, data, drop=DISTRIBUTION_TAGS, tags={"distribution": DISTRIBUTION_TAGS})
     if spec.duty is not None and "input_torque_Nm" in spec.inputs:
-        raise SpecError("inputs.input_torque_Nm", spec.inputs["input_torque_Nm"].distribution, "cannot be sampled "
-                        "with a [duty] table: the bins give the torque")
+        raise SpecError("inputs.input_torque_Nm", NO_VALUE, "cannot be sampled with a [duty] table: the bins give "
+                        "the torque")
     for key, dist in spec.inputs.items():
-        rng = SAMPLED_INPUTS[key]
+        rng = input_range(key)
         if dist.distribution == "fit":
+            for v in spec.inputs[key].data:
+                rng.check(f"inputs.{key}.data", v)
             try:
                 dist = dist.fitted()
             except ValueError as exc:
                 raise SpecError(f"inputs.{key}.data", spec.inputs[key].data, str(exc)) from None
-            for v in spec.inputs[key].data:
-                rng.check(f"inputs.{key}.data", v)
         given = {f: getattr(dist, f) for f in ("value", "low", "high", "mean", "median") if hasattr(dist, f)}
         for f, v in given.items():
             rng.check(f"inputs.{key}.{f}", v)
+        _spread_range(f"inputs.{key}" + (".data" if spec.inputs[key].distribution == "fit" else ""), dist, rng)
         for v in getattr(dist, "values", []):
             rng.check(f"inputs.{key}.values", v)
         if dist.distribution == "listed" and len(dist.values) != spec.samples:
@@ -256,20 +291,30 @@ def load_spec(path: str | Path, samples: int | None = None, batch_size: int | No
     return parse_spec(data), text
 
 
-def gearset_key(key: str) -> str:
-    """The spec key of a gear-set key: the gear set's own file is ``gearset.name``, every
-    other key is one of ``[gearset.overrides]`` (or of the file it names)."""
-    return "gearset.name" if key == "gearset" else f"gearset.overrides.{key}"
+def gearset_location(spec: CampaignSpec, key: str) -> str:
+    """The gear-set key ``key`` as the spec's user finds it: ``gearset.overrides.<key>`` for an
+    override, the key in the gear-set file with the file named otherwise, ``gearset.name``
+    for a file that cannot be read (:func:`taichi_wear.gearset.locate`)."""
+    from ..gearset import locate
+
+    return locate(key, spec.gearset.name, spec.gearset.overrides, "gearset.name",
+                  lambda k: "gearset.overrides" if k == "overrides" else f"gearset.overrides.{k}")
+
+
+def gearset_error(spec: CampaignSpec, exc: SpecError) -> SpecError:
+    """A gear-set error keyed as the spec's user finds it (:func:`gearset_location`)."""
+    return SpecError(gearset_location(spec, exc.key), exc.value, exc.reason)
 
 
 def gearset_of(spec: CampaignSpec):
-    """The campaign's gear set with its overrides (the schema; a SpecError names the spec key)."""
+    """The campaign's gear set with its overrides (the schema; a SpecError names the spec key
+    or the gear-set file's, :func:`gearset_error`)."""
     from ..gearset import load_gearset
 
     try:
         gs = load_gearset(spec.gearset.name, dict(spec.gearset.overrides))
     except SpecError as exc:
-        raise SpecError(gearset_key(exc.key), exc.value, exc.reason) from None
+        raise gearset_error(spec, exc) from None
     if gs.kind != "involute":
         raise SpecError("gearset.name", spec.gearset.name, "a wear campaign needs an involute gear set")
     return gs

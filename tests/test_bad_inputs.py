@@ -1,0 +1,185 @@
+"""Hostile inputs: each is refused with one line on stderr that names the offending key and
+its value, exit code 2 and nothing written (or, for valid input, accepted), and the answers
+that small or odd inputs give are the honest ones.  One test (or parametrized family) per
+finding of the hostile-input corpus; most are refused by validation before any kernel
+runs, and those that need a campaign run the small prior of tests/test_updating.py (the
+kernels it compiles, nothing new)."""
+
+import json
+import shutil
+import warnings
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from typer.testing import CliRunner
+
+from taichi_wear.cli import app
+
+from .test_campaign import SALTELLI, SMALL
+from .test_updating import OBS, PRIOR
+
+runner = CliRunner()
+
+BASE = SMALL.format(batch=2, sampling="lhs")
+GEARSETS = Path(__file__).parent.parent / "taichi_wear" / "gearsets"
+# what pydantic says in its own words; none of it may reach a user
+PYDANTIC_PHRASES = ("Input should", "Input tag", "discriminator", "after validation", "instance of", "Value error",
+                    "Field required", "Extra inputs")
+
+
+def one_line(r) -> str:
+    """The one ``error:`` line of a refused command (exit code 2), with no traceback."""
+    assert r.exit_code == 2, r.output
+    lines = [ln for ln in r.output.strip().splitlines() if ln.strip()]
+    assert len(lines) == 1 and lines[0].startswith("error: "), r.output
+    assert "Traceback" not in r.output
+    return lines[0]
+
+
+def refused_campaign(tmp_path, text: str, *words) -> str:
+    """The campaign of spec ``text`` is refused in one line holding every one of ``words``
+    (the key, the value, the reason), and nothing is written under its --out."""
+    spec = tmp_path / "spec.toml"
+    spec.write_text(text)
+    out = tmp_path / "out"
+    line = one_line(runner.invoke(app, ["campaign", str(spec), "--out", str(out)]))
+    for w in words:
+        assert w in line, (w, line)
+    assert not any(p in line for p in PYDANTIC_PHRASES), line
+    assert not out.exists()
+    return line
+
+
+def with_gearset(text: str, table: str) -> str:
+    """The base spec with its ``[gearset]`` table replaced by ``table``."""
+    assert '[gearset]\nname = "chen2023"\n' in text
+    return text.replace('[gearset]\nname = "chen2023"\n', table)
+
+
+# --- valid input refused: a list where the gear-set key is a list ---------------------------
+
+def test_a_list_override_of_a_per_planet_key_is_accepted():
+    """``overrides = {"errors.pin_tangential_m" = [...]}`` takes the list (one value per planet,
+    ints and floats alike, as TOML writes them) through the whole check a campaign runs
+    before any work (schema, gear set, stage build, drawn values)."""
+    import tomllib
+
+    from taichi_wear.campaign.run import check_campaign
+    from taichi_wear.campaign.spec import parse_spec
+
+    for listed in ("[25e-6, 0.0, 0.0, 0.0]", "[25e-6, 0, 0, -1e-5]"):
+        text = with_gearset(BASE, f'[gearset]\nname = "chen2023"\noverrides = {{"errors.pin_tangential_m" = {listed}}}\n')
+        stage = check_campaign(parse_spec(tomllib.loads(text)))
+        assert stage.gearset.errors.pin_tangential_m == [float(v) for v in tomllib.loads(f"v = {listed}")["v"]]
+
+
+def test_a_list_override_of_the_wrong_length_says_the_length(tmp_path):
+    text = with_gearset(BASE, '[gearset]\nname = "chen2023"\noverrides = {"errors.pin_tangential_m" = [25e-6, 0.0]}\n')
+    refused_campaign(tmp_path, text, "error: gearset.overrides.errors.pin_tangential_m = [2.5e-05, 0.0]",
+                     "has 2 values", "one per planet, 4")
+
+
+# --- accepted although impossible: every observable has its physical range --------------------
+
+
+# the smallest refinement: were an input not refused, the update would end in seconds, not run 1000-sample rounds
+
+
+# --- prior-data conflict ------------------------------------------------------------------------
+
+
+# --- an interval that is wrong: no lower end the samples can give ---------------------------------
+
+
+# --- raw library warnings ---------------------------------------------------------------------------
+
+
+def test_a_huge_lognormal_sigma_is_refused_in_one_line(tmp_path):
+    """sigma = 1e300 overflowed exp() in a drawn value (a warning and a drawn inf named
+    instead of the key); sigma has a range of its own."""
+    text = BASE.replace('distribution = "uniform"\nlow = 0.1\nhigh = 0.2',
+                        'distribution = "lognormal"\nmedian = 0.15\nsigma = 1e300')
+    refused_campaign(tmp_path, text, "error: inputs.friction_coefficient.sigma = 1e+300", "outside (0, 5]")
+
+
+def test_a_normal_std_wider_than_the_physical_range_is_refused(tmp_path):
+    text = BASE.replace('distribution = "uniform"\nlow = 0.1\nhigh = 0.2',
+                        'distribution = "normal"\nmean = 0.15\nstd = 1e300')
+    refused_campaign(tmp_path, text, "error: inputs.friction_coefficient.std = 1e+300", "wider than the whole")
+
+
+# --- the prior is locked while update reads it ---------------------------------------------------
+
+
+# --- messages that name the wrong thing -----------------------------------------------------------
+
+def _gearset_file(tmp_path, text: str) -> Path:
+    p = tmp_path / "mine.toml"
+    p.write_text(text)
+    return p
+
+
+CHEN = (GEARSETS / "chen2023.toml").read_text()
+MESSAGES = {
+    # a gear-set file's error names the file and its key, not gearset.overrides
+    "gear-set file": (lambda d: with_gearset(BASE, f'[gearset]\nname = "{_gearset_file(d, CHEN.replace("teeth = 25", "teeth = -25"))}"\n'),
+                      ["mine.toml: sun.teeth = -25", "gear-set file"], ["overrides"]),
+    "empty gear-set file": (lambda d: with_gearset(BASE, f'[gearset]\nname = "{_gearset_file(d, "")}"\n'),
+                            ["error: gearset.name = ", "mine.toml", "empty"], ["None"]),
+    "planet that is not there": (lambda d: BASE + '[inputs.pin_tangential_p9_m]\ndistribution = "uniform"\nlow = 0.0\nhigh = 1e-5\n',
+                                 ["error: inputs.pin_tangential_p9_m: no planet 9", "has 4 planets"], ["cannot be sampled"]),
+    "p4 on 4 planets": (lambda d: BASE + '[inputs.pin_radial_p4_m]\ndistribution = "uniform"\nlow = 0.0\nhigh = 1e-5\n',
+                        ["error: inputs.pin_radial_p4_m: no planet 4", "pin_radial_p3_m"], ["'uniform'"]),
+    "unquoted dotted override": (lambda d: with_gearset(BASE, '[gearset]\nname = "chen2023"\n[gearset.overrides]\n'
+                                                          'errors.pin_tangential_m = [1e-5, 0.0, 0.0, 0.0]\n'),
+                                 ["gearset.overrides.errors.pin_tangential_m", 'quote it: "errors.pin_tangential_m" = '],
+                                 []),
+    "unknown distribution": (lambda d: BASE.replace('distribution = "uniform"', 'distribution = "beta"'),
+                             ["error: inputs.friction_coefficient.distribution = 'beta': unknown distribution"], []),
+    "no distribution": (lambda d: BASE.replace('distribution = "uniform"\n', ""),
+                        ["error: inputs.friction_coefficient.distribution: missing required key", "'uniform'"], []),
+    "a section that is not a table": (lambda d: with_gearset(BASE, '[gearset]\nname = "chen2023"\noverrides = {"errors" = "x"}\n'),
+                                      ["error: gearset.overrides.errors = 'x': must be a table"], []),
+    "an empty list": (lambda d: BASE.replace("values = [2.74e-15, 1.67e-15, 1.19e-15]", "values = []"),
+                      ["error: inputs.wear_coefficient_m2_per_N.values = []: needs at least 1 entry"], []),
+    "a quoted number": (lambda d: BASE.replace("samples = 6", 'samples = "6"'),
+                        ["error: samples = '6': must be a whole number"], []),
+}
+
+
+@pytest.mark.parametrize("case", list(MESSAGES))
+def test_messages_name_the_right_thing_in_plain_words(tmp_path, case):
+    make, present, absent = MESSAGES[case]
+    line = refused_campaign(tmp_path, make(tmp_path), *present)
+    assert not any(a in line for a in absent), line
+
+
+# --- silent choices -------------------------------------------------------------------------------
+
+
+def test_a_per_sample_pin_input_warns_that_it_replaces_the_gear_sets(tmp_path):
+    """The gear-set file gives planet 0 a pin error and the spec samples it: one warning line
+    names both.  (The campaign is stopped after its checks by an existing folder of its name,
+    so that no kernel runs; the refusal is the second line.)"""
+    gs = _gearset_file(tmp_path, CHEN + "\n[errors]\npin_tangential_m = [2.5e-05, 0.0, 0.0, 0.0]\n")
+    text = (with_gearset(BASE, f'[gearset]\nname = "{gs}"\n')
+            + '[inputs.pin_tangential_p0_m]\ndistribution = "uniform"\nlow = -1e-5\nhigh = 1e-5\n')
+    spec = tmp_path / "spec.toml"
+    spec.write_text(text)
+    (tmp_path / "out" / "small").mkdir(parents=True)
+    (tmp_path / "out" / "small" / "keep.txt").write_text("x")
+    r = runner.invoke(app, ["campaign", str(spec), "--out", str(tmp_path / "out")])
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    assert r.exit_code == 2 and len(lines) == 2 and lines[1].startswith("error: "), r.stderr
+    assert lines[0] == (f"warning: inputs.pin_tangential_p0_m replaces gear-set file {gs}: "
+                        "errors.pin_tangential_m[0] = 2.5e-05 m (planet 0) in every sample")
+    import tomllib
+
+    from taichi_wear.campaign.run import check_campaign
+    from taichi_wear.campaign.spec import parse_spec
+    from taichi_wear.errors import InputWarning
+
+    with pytest.warns(InputWarning):  # the library's own warning, for callers other than the CLI
+        check_campaign(parse_spec(tomllib.loads(text)))
