@@ -83,11 +83,87 @@ def test_a_list_override_of_the_wrong_length_says_the_length(tmp_path):
 
 # --- accepted although impossible: every observable has its physical range --------------------
 
+@pytest.fixture(scope="module")
+def prior(tmp_path_factory):
+    """The small prior campaign of tests/test_updating.py (8 samples, lognormal k), no update."""
+    root = tmp_path_factory.mktemp("bad")
+    spec = root / "prior.toml"
+    spec.write_text(PRIOR)
+    r = runner.invoke(app, ["campaign", str(spec), "--out", str(root / "results")])
+    assert r.exit_code == 0, r.output
+    return root / "results" / "prior"
+
+
+def observation(quantity: str, value: float, unit: str, std: float, cycles: float = 1e4, extra: str = "") -> str:
+    return (f"{extra}[[observation]]\ncycles = {cycles!r}\nquantity = \"{quantity}\"\nvalue = {value!r}\n"
+            f"unit = \"{unit}\"\nstd = {std!r}\n")
+
 
 # the smallest refinement: were an input not refused, the update would end in seconds, not run 1000-sample rounds
+SMALL_UPDATE = ["--min-ess", "10", "--particles", "16", "--max-rounds", "1"]
+
+
+def refused_update(prior: Path, tmp_path, text: str, *words) -> str:
+    """``update`` of the prior with observation file ``text`` is refused in one line holding
+    ``words``; nothing is written (no --out, no posterior beside the prior)."""
+    obs = tmp_path / "obs.toml"
+    obs.write_text(text)
+    out = tmp_path / "out"
+    before = sorted(p.name for p in prior.parent.iterdir())
+    line = one_line(runner.invoke(app, ["update", str(prior), str(obs), "--out", str(out), *SMALL_UPDATE]))
+    for w in words:
+        assert w in line, (w, line)
+    assert not any(p in line for p in PYDANTIC_PHRASES), line
+    assert not out.exists() and sorted(p.name for p in prior.parent.iterdir()) == before
+    return line
+
+
+IMPOSSIBLE = [  # (quantity, value, unit, why impossible)
+    ("load_sharing_factor_sp", 0.5, "1", "K_gamma >= 1 by definition"),
+    ("load_sharing_factor_rp", 4.5, "1", "K_gamma <= N = 4 (one planet carrying everything)"),
+    ("wear_max_sun_m", -0.3, "um", "wear only removes material"),
+    ("wear_max_planet_sun_side_m", 2.0, "mm", "a 2 mm wear depth destroys any tooth"),
+    ("dte_sp_m_std", -1e-7, "m", "a standard deviation is >= 0"),
+    ("dte_rp_h2_m", -1e-8, "m", "an amplitude is >= 0"),
+    ("mesh_stiffness_sp_mean_N_per_m", 0.0, "N/m", "a pair in contact resists"),
+    ("loaded_stiffness_rp_min_N_per_m", -5e8, "N/m", "a stiffness is > 0"),
+    ("contact_loss_sp_fraction", 120.0, "%", "a share of the positions"),
+    ("mesh_force_sp_N_mean", -100.0, "N", "a tooth pushes, never pulls"),
+    ("load_sharing_dynamic_mean", 1.2, "1", "one planet's share of the total"),
+    ("gear_ratio_mean", 0.5, "1", "omega_s / omega_c > 2 with a fixed ring"),
+    ("sun_velocity_x_m_per_s_std", -0.01, "m/s", "a standard deviation is >= 0"),
+    ("power_friction_W", -5.0, "W", "friction dissipates"),
+]
+
+
+@pytest.mark.parametrize("quantity,value,unit,why", IMPOSSIBLE, ids=[q for q, *_ in IMPOSSIBLE])
+def test_impossible_observations_are_refused(prior, tmp_path, quantity, value, unit, why):
+    refused_update(prior, tmp_path, observation(quantity, value, unit, std=abs(value) / 10 or 1e-3),
+                   "error: observation.0.value", f"{quantity} of {value:g}", "lies outside")
+
+
+def test_the_range_of_every_observable_admits_what_the_model_computes(prior):
+    """Each stage column is matched by its own range (none falls back to the unit's generic
+    magnitude) and every value the campaign computed lies in it: a range that refused the
+    model's own output would refuse true observations."""
+    from taichi_wear.updating.observations import MAGNITUDE, NOT_OBSERVABLE, n_planets_of, observable_range
+
+    stages = pd.read_parquet(prior / "stages")
+    n = n_planets_of(stages.columns)
+    assert n == 4  # chen2023
+    for col in sorted(set(stages.columns) - NOT_OBSERVABLE):
+        rng = observable_range(col, n)
+        generic = any(rng is m for m in MAGNITUDE.values())
+        assert not generic, col
+        values = stages[col].to_numpy(dtype=float)
+        assert all(rng.ok(v) for v in values), (col, rng.describe(), values.min(), values.max())
 
 
 # --- prior-data conflict ------------------------------------------------------------------------
+
+def _truth(prior: Path) -> float:
+    """The median sun wear at 1e4 cycles of the prior's samples [um]: an observation the prior expects."""
+    return float(pd.read_parquet(prior / "samples.parquet")["wear_max_sun_m_at_10000"].median() * 1e6)
 
 
 # --- an interval that is wrong: no lower end the samples can give ---------------------------------
@@ -157,6 +233,14 @@ def test_messages_name_the_right_thing_in_plain_words(tmp_path, case):
 
 
 # --- silent choices -------------------------------------------------------------------------------
+
+def test_duplicate_observations_are_refused_naming_both(prior, tmp_path):
+    value = _truth(prior)
+    text = (observation("wear_max_sun_m", value, "um", 0.05, cycles=5e3)
+            + observation("wear_max_sun_m", value, "um", 0.05, cycles=1e4)
+            + observation("wear_max_sun_m", value * 1.01, "um", 0.05, cycles=10000.0))
+    refused_update(prior, tmp_path, text, "error: observation.2: observes wear_max_sun_m at 10000 cycles",
+                   "as observation.1 does")
 
 
 def test_a_per_sample_pin_input_warns_that_it_replaces_the_gear_sets(tmp_path):

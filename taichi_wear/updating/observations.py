@@ -30,7 +30,7 @@ from pydantic import Field, model_validator
 
 from .. import limits as L
 from ..config import Strict, read_toml, to_toml, validate
-from ..errors import SpecError
+from ..errors import NO_VALUE, SpecError
 
 # SI unit of a stage column, from its name (docs/outputs.md: units are in the names), and
 # the units an observation may be given in, with their factor to SI
@@ -43,25 +43,80 @@ UNITS = {
     "1": {"1": 1.0, "%": 1e-2},
 }
 NOT_OBSERVABLE = {"sample_id", "sample", "stage", "duty_bin", "cycles", "k_cycles_m2_per_N"}
-# largest magnitude an observed quantity may have, by its SI unit; a measurement error std
-# above it carries no information (the physical range of an observation, as limits.py is of inputs)
-MAGNITUDE = {
-    "m": L.Range(0.0, 1e-3, "wear depths and transmission errors of gear teeth are um; 1 mm destroys any tooth "
-                 "this model describes"),
-    "N": L.Range(0.0, 1e9, "mesh forces of the largest gearboxes are ~1e7 N"),
-    "N/m": L.Range(0.0, 1e12, "mesh stiffnesses are ~1e8-1e10 N/m"),
-    "m/s": L.Range(0.0, 1e3, "vibration velocities of a gear body are far below 1 km/s"),
-    "W": L.Range(0.0, 1e9, "no gearbox transmits a gigawatt"),
-    "1": L.Range(0.0, 1e3, "ratios and fractions of a planetary stage"),
-}
 MAX_OBSERVATIONS = 10_000  # one update; a denser monitoring record carries no more information: thin it
+MAX_PLANETS = 8  # gearset._Common.n_planets: the bound of K_gamma where the prior's rows do not say
+
+# The physical range of every observable stage column (docs/outputs.md), in its SI unit, as
+# limits.py holds those of the inputs: the first pattern that matches the whole name wins.  A
+# value outside is impossible for the quantity (a sign or a unit slip), and a measurement
+# error std wider than the range carries no information about it.
+OBSERVABLES = [
+    # wear_max_<flank>_m, wear_mean_<flank>_m, wear_max_planet_<side>_p<n>_m: wear only removes material
+    (r"wear_(max|mean)_\w+_m", L.Range(0.0, 1e-3, "a wear depth is never negative (wear only removes material) "
+                                                  "and 1 mm destroys any tooth this model describes")),
+    # geometric and loaded mesh stiffness: a pair in contact always resists (> 0); ISO 6336-1's
+    # ~14 N/(mm um) per mm of face width gives ~1e8-1e10 N/m, 1e12 is a unit slip (limits.MESH_STIFFNESS_N_PER_M)
+    (r"(mesh|loaded)_stiffness_(sp|rp)_(mean|min|max)_N_per_m",
+     L.Range(0.0, 1e12, "a mesh stiffness is > 0 (a pair in contact resists) and ~1e8-1e10 N/m", low_open=True)),
+    # a share of the mesh positions
+    (r"contact_loss_(sp|rp)_fraction", L.Range(0.0, 1.0, "a share of the mesh positions")),
+    # mesh_force_<mesh>_N_<stat>, mesh_force_<mesh>_p<n>_N_<stat>: a tooth contact pushes, never
+    # pulls (the force is max(k (delta - e) + damping, 0), dynamics/kernels.py): every statistic >= 0
+    (r"mesh_force_(sp|rp)(_p\d+)?_N_(mean|std|max|min)",
+     L.Range(0.0, 1e9, "a tooth contact pushes, never pulls (never negative); the largest gearboxes carry ~1e7 N")),
+    # a standard deviation and a harmonic amplitude are >= 0; transmission errors are um
+    (r"dte_(sp|rp)_(m_std|h\d+_m)", L.Range(0.0, 1e-3, "a standard deviation or an amplitude is never negative; "
+                                            "transmission errors of gear teeth are um, 1 mm is a unit slip")),
+    # the DTE itself is a signed mesh compression along the line of action
+    (r"dte_(sp|rp)_m_(mean|max|min)", L.Range(-1e-3, 1e-3, "mesh compressions of gear teeth are um; 1 mm is "
+                                                           "a unit slip")),
+    (r"sun_velocity_x_m_per_s_std", L.Range(0.0, 1e3, "a standard deviation is never negative; vibration velocities of "
+                                                       "a gear body are far below 1 km/s")),
+    (r"sun_velocity_x_m_per_s_(mean|max|min)", L.Range(-1e3, 1e3, "vibration velocities of a gear body are far "
+                                                                   "below 1 km/s")),
+    # planet 0's share F_sp,0 / sum F_sp (K_sp,0 / sum K_sp) of non-negative forces (stiffnesses)
+    (r"load_sharing_(dynamic|static)_(mean|std|max|min)", L.Range(0.0, 1.0, "one planet's share of the "
+                                                                            "planets' total lies in [0, 1]")),
+    (r"gear_ratio_std", L.Range(0.0, 1e3, "a standard deviation is never negative, here of a ratio below 1e3")),
+    # omega_s / omega_c of a fixed-ring stage is 1 + z_r / z_s > 2; no single stage exceeds ~1e3
+    (r"gear_ratio_(mean|max|min)", L.Range(1.0, 1e3, "omega_s / omega_c of a sun-driven stage with a fixed ring "
+                                                     "is 1 + z_r / z_s > 2, and below 1e3 for any single stage")),
+    # the input and output power flow one way, friction and damping dissipate: mean powers >= 0
+    (r"power_(input|output|friction|damping)_W", L.Range(0.0, 1e9, "a mean power is never negative (input and output flow "
+                                                                   "one way, friction and damping dissipate); no "
+                                                                   "gearbox transmits a gigawatt")),
+]
+# a column not listed (one added later): its magnitude by its SI unit, either sign
+MAGNITUDE = {
+    "m": L.Range(-1e-3, 1e-3, "displacements of gear teeth are um; 1 mm destroys any tooth this model describes"),
+    "N": L.Range(-1e9, 1e9, "mesh forces of the largest gearboxes are ~1e7 N"),
+    "N/m": L.Range(-1e12, 1e12, "mesh stiffnesses are ~1e8-1e10 N/m"),
+    "m/s": L.Range(-1e3, 1e3, "vibration velocities of a gear body are far below 1 km/s"),
+    "W": L.Range(-1e9, 1e9, "no gearbox transmits a gigawatt"),
+    "1": L.Range(-1e3, 1e3, "ratios and fractions of a planetary stage"),
+}
 
 
-def non_negative(column: str) -> bool:
-    """Whether a stage column can only be >= 0 (wear depths, stds, harmonic amplitudes,
-    stiffnesses, fractions)."""
-    return (column.startswith("wear_") or column.endswith("_std") or re.search(r"_h\d+_m$", column) is not None
-            or "stiffness" in column or column.endswith("_fraction"))
+def n_planets_of(columns) -> int | None:
+    """The planets of stage rows with these columns (one ``mesh_force_sp_p<n>_N_mean`` per
+    planet, coupled/loop.stages_frame); None where they do not say."""
+    n = sum(1 for c in columns if re.fullmatch(r"mesh_force_sp_p\d+_N_mean", str(c)))
+    return n or None
+
+
+def observable_range(column: str, n_planets: int | None = None) -> L.Range:
+    """The physical range of an observed stage column in its SI unit (:data:`OBSERVABLES`).
+    The load sharing factor K_gamma = N max_n F_n / sum F_n lies in [1, N]: 1 when the planets
+    share equally, N when one carries everything (N = ``n_planets``; 8, the most a gear set
+    has, where unknown)."""
+    if re.fullmatch(r"load_sharing_factor_(sp|rp)", column):
+        n = n_planets or MAX_PLANETS
+        return L.Range(1.0, float(n), f"K_gamma = N max F / sum F of the {n} planets is 1 when they share "
+                       f"equally and {n} when one carries everything")
+    for pattern, rng in OBSERVABLES:
+        if re.fullmatch(pattern, column):
+            return rng
+    return MAGNITUDE[si_unit(column)]
 
 
 def si_unit(column: str) -> str:
@@ -127,11 +182,15 @@ class Observations:
 
 
 def parse_observations(data: dict, quantities, cycle_limit: float, n_bins: int = 1) -> Observations:
-    """Validate a mapping against the quantities a result set carries, its horizon and its
-    number of duty bins."""
+    """Validate a mapping against the quantities a result set carries (its stage columns,
+    which also say how many planets bound the load sharing factor), its horizon and its
+    number of duty bins.  Every value lies in its quantity's physical range
+    (:func:`observable_range`), and a quantity is observed once per cycle count and duty bin."""
     f = validate(ObservationFile, data, root="observations")
+    n_planets = n_planets_of(quantities)
     quantities = sorted(set(quantities) - NOT_OBSERVABLE)
     cyc, qs, vals, stds, bins = [], [], [], [], []
+    seen: dict[tuple, int] = {}
     for j, o in enumerate(f.observation):
         key = f"observation.{j}"
         if o.quantity not in quantities:
@@ -148,15 +207,22 @@ def parse_observations(data: dict, quantities, cycle_limit: float, n_bins: int =
         if o.duty_bin >= n_bins:
             raise SpecError(f"{key}.duty_bin", o.duty_bin, f"the campaign has {n_bins} duty bin(s), 0 to {n_bins - 1}")
         scale = UNITS[unit][o.unit]
-        bound = MAGNITUDE[unit]
-        if not abs(o.value * scale) <= bound.high:
-            raise SpecError(f"{key}.value", o.value, f"{o.quantity} of {o.value:g} {o.unit} is outside "
-                            f"+-{bound.high:g} {unit}: {bound.reason}")
-        if o.value < 0 and non_negative(o.quantity):
-            raise SpecError(f"{key}.value", o.value, f"{o.quantity} cannot be negative")
-        if o.std is not None and not o.std * scale <= bound.high:
-            raise SpecError(f"{key}.std", o.std, f"a measurement error above {bound.high:g} {unit} carries no "
-                            f"information about {o.quantity} ({bound.reason})")
+        rng = observable_range(o.quantity, n_planets)
+        si = "" if unit == "1" else f" {unit}"
+        if not rng.ok(o.value * scale):
+            given = f"{o.value:g}" + ("" if o.unit == "1" else f" {o.unit}")
+            raise SpecError(f"{key}.value", o.value, f"{o.quantity} of {given} lies outside {rng.describe()}{si}: "
+                            f"{rng.reason}")
+        width = rng.high - rng.low
+        if o.std is not None and not o.std * scale <= width:
+            raise SpecError(f"{key}.std", o.std, f"a measurement error above {width:g}{si}, the width of the physical "
+                            f"range {rng.describe()}{si} of {o.quantity}, carries no information about it")
+        same = (o.quantity, o.cycles, o.duty_bin)
+        if same in seen:  # one measurement would weigh as two
+            raise SpecError(key, NO_VALUE, f"observes {o.quantity} at {o.cycles:g} cycles (duty bin {o.duty_bin}) as "
+                            f"observation.{seen[same]} does, and each would count as a measurement of its own: give "
+                            "one observation (of repeated measurements: their mean, with their std / sqrt(n))")
+        seen[same] = j
         bins.append(o.duty_bin)
         cyc.append(o.cycles)
         qs.append(o.quantity)
