@@ -168,6 +168,30 @@ def _truth(prior: Path) -> float:
 
 # --- an interval that is wrong: no lower end the samples can give ---------------------------------
 
+def test_a_b_life_the_samples_cannot_bound_from_below_says_so():
+    """16 equally weighted remaining lives (n_eff 16 < 24 = z^2 (1 - p) / p): the B10's lower
+    end is unknown below the smallest life, not 0; the text says "< smallest".  With 400 the
+    same lives (n_eff 400) bound it, at the order statistic.  Kaplan-Meier of 8 lives: the
+    exact band before the first failure reaches 0.69 < 0.9, so its B10 and B1 are open below
+    the first failure too, while its B50 (0.69 > 0.5) is bounded."""
+    from taichi_wear.campaign import life as lifelib
+    from taichi_wear.updating import likelihood as lk
+    from taichi_wear.updating.report import summary_lines
+
+    life = 1e4 + np.linspace(1.89e4, 4e4, 16)  # remaining lives 1.89e4 ... 4e4 after 1e4
+    r = lk.remaining_life(life, np.zeros(16, bool), np.full(16, 1 / 16), 1e4, 1e6, 1 / 90000, 16.0)
+    assert r["B10"]["ci"][0] is None and r["B10"]["ci_open_below"] == pytest.approx(1.89e4)
+    assert r["B10"]["ci"][1] is not None and r["B50"]["ci"][0] is not None and r["B50"]["ci_open_below"] is None
+    m = {"name": "p", "observations": [{}], "effective_sample_size": 16, "particles": 16, "steps": [], "inputs": {},
+         "alive_at_cycles": 1e4, "remaining_life": {"prior": r, "posterior": r}}
+    assert "B10 " in summary_lines(m)[1] and " [< 1.89e+04, " in summary_lines(m)[1].split("B10 ")[1]
+    many = lk.remaining_life(np.repeat(life, 25), np.zeros(400, bool), np.full(400, 1 / 400), 1e4, 1e6, 1 / 90000, 400.0)
+    assert many["B10"]["ci"][0] >= 1.89e4 and many["B10"]["ci_open_below"] is None
+    km = lifelib.life_analysis(np.linspace(1.89e4, 4e4, 8), np.zeros(8, bool))["kaplan_meier"]
+    for b in ("B1", "B10"):
+        assert km[b]["ci"][0] is None and km[b]["ci_open_below"] == pytest.approx(1.89e4), km[b]
+    assert km["B50"]["ci"][0] is not None and km["B50"]["ci_open_below"] is None
+
 
 # --- raw library warnings ---------------------------------------------------------------------------
 

@@ -151,8 +151,9 @@ def k_integrated(ok: pd.DataFrame, spec, res: dict) -> dict:
         if lo is not None and hi is not None and not hi > lo:  # too few failures: Kaplan-Meier has no interval
             continue
         if not ((lo is None or lo <= b["estimate"]) and (hi is None or b["estimate"] <= hi)):
+            low, high = lifelib.ci_text(km, _num)
             warnings.append(f"the k-integrated {name} {b['estimate']:.4g} lies outside the Kaplan-Meier interval "
-                            f"[{_num(lo)}, {_num(hi)}]: the two disagree beyond their sampling error")
+                            f"[{low}, {high}]: the two disagree beyond their sampling error")
         if b["censoring_matters"]:
             warnings.append(f"the k-integrated {name} depends on how the samples censored at the k-free horizon "
                             "fail: raise [life] k_free_horizon_m2_per_N")
@@ -270,9 +271,8 @@ def _num(x, unit_scale: float = 1.0) -> str:
 def _b_row(name: str, b: dict, hpc: float, horizon: float) -> str:
     if b.get("censored_by_horizon"):
         return f"| {name} | > {horizon:.4g} (horizon) | - | > {horizon * hpc:.4g} |"
-    lo, hi = b["ci"]
-    hi_s = "> horizon" if hi is None else _num(hi)
-    return f"| {name} | {_num(b['estimate'])} | {_num(lo)} - {hi_s} | {_num(b['estimate'], hpc)} |"
+    lo_s, hi_s = lifelib.ci_text(b, _num)
+    return f"| {name} | {_num(b['estimate'])} | {lo_s} - {hi_s} | {_num(b['estimate'], hpc)} |"
 
 
 def _markdown(s: dict) -> str:

@@ -52,10 +52,15 @@ class KaplanMeier:
     high: np.ndarray
     confidence: float
     horizon: float           # the largest life observed (failure or censoring)
+    first_failure: float | None = None  # the smallest failure life (None: none failed)
+    low_before_first: float = 1.0       # the band's low edge just before it (see kaplan_meier)
 
     def b_life(self, fraction: float) -> dict:
         """B-life read from the curve: estimate, interval, and whether the horizon censors
-        it (then ``estimate`` is None and ``exceeds`` the horizon)."""
+        it (then ``estimate`` is None and ``exceeds`` the horizon).  Where the band's low
+        edge before the first failure already reaches 1 - fraction, the samples cannot bound
+        the B-life from below: the lower end is None and ``ci_open_below`` is the first
+        failure, below which it lies (:func:`kaplan_meier`)."""
         target = 1.0 - fraction
 
         def first(s):
@@ -63,14 +68,38 @@ class KaplanMeier:
             return float(self.times[idx[0]]) if len(idx) else None
 
         est, lo, hi = first(self.reliability), first(self.low), first(self.high)
-        return {"estimate": est, "ci": [lo, hi], "censored_by_horizon": est is None,
-                "exceeds": self.horizon if est is None else None}
+        open_below = self.first_failure is not None and self.low_before_first <= target + 1e-12
+        if open_below:
+            lo = None
+        return {"estimate": est, "ci": [lo, hi], "ci_open_below": self.first_failure if open_below else None,
+                "censored_by_horizon": est is None, "exceeds": self.horizon if est is None else None}
+
+
+def ci_text(b: dict, fmt) -> tuple[str, str]:
+    """The two ends of a B-life's interval as text (``fmt`` a number formatter): '< x' where the
+    samples cannot bound it from below (``ci_open_below``), '> horizon' where the horizon
+    censors its upper end."""
+    lo, hi = b["ci"]
+    low = f"< {fmt(b['ci_open_below'])}" if lo is None and b.get("ci_open_below") is not None else fmt(lo)
+    return low, "> horizon" if hi is None else fmt(hi)
 
 
 def kaplan_meier(life, censored, confidence: float = CONFIDENCE) -> KaplanMeier:
     """Kaplan-Meier reliability (``scipy.stats.ecdf``) with its pointwise Greenwood band
-    (``method="log-log"``, which stays inside [0, 1])."""
+    (``method="log-log"``, which stays inside [0, 1]).
+
+    Before the first failure the estimate is 1 and the Greenwood band is undefined (taken as
+    1).  The band there is the exact (Clopper-Pearson) one of no failure among the n at risk,
+    whose low edge is (alpha / 2)^(1/n), alpha = 1 - confidence: with n = 16 at 90 % it is
+    0.83, so a B10 below the first failure is as consistent with the samples as one above it.
+    Where that edge reaches 1 - p, a B_p interval has no lower end the samples can give (n <=
+    ln(alpha / 2) / ln(1 - p): 28 for B10, 298 for B1); :meth:`KaplanMeier.b_life` says so
+    instead of reporting the first failure as if it were a bound."""
     life, censored = _arrays(life, censored)
+    fails = life[~censored]
+    first_failure = float(fails.min()) if len(fails) else None
+    at_risk = int((life >= first_failure).sum()) if first_failure is not None else len(life)
+    low_before_first = ((1.0 - confidence) / 2.0) ** (1.0 / at_risk)
     res = stats.ecdf(stats.CensoredData(uncensored=life[~censored], right=life[censored]))
     with warnings.catch_warnings():  # undefined (NaN) where S is 0 or 1: taken as 0 and 1 below
         warnings.simplefilter("ignore", RuntimeWarning)
@@ -81,7 +110,8 @@ def kaplan_meier(life, censored, confidence: float = CONFIDENCE) -> KaplanMeier:
     lo = np.nan_to_num(np.where(sf >= 1.0, 1.0, np.where(sf <= 0.0, 0.0, band.low.probabilities)), nan=0.0)
     hi = np.nan_to_num(np.where(sf >= 1.0, 1.0, np.where(sf <= 0.0, 0.0, band.high.probabilities)), nan=1.0)
     return KaplanMeier(times=res.sf.quantiles, reliability=res.sf.probabilities, low=lo, high=hi,
-                       confidence=confidence, horizon=float(life.max()))
+                       confidence=confidence, horizon=float(life.max()), first_failure=first_failure,
+                       low_before_first=low_before_first)
 
 
 # --- parametric candidates ------------------------------------------------------------------
@@ -363,9 +393,10 @@ def life_analysis(life, censored, design=None, inputs=(), confidence: float = CO
         elif (lo is not None and pb10 < lo) or (hi is not None and pb10 > hi):
             outside = [f"{c['family']} {c['B10']['estimate']:.4g}" for c in out["candidates"] if c["family"] != out["chosen"]
                        and ((lo is not None and c["B10"]["estimate"] < lo) or (hi is not None and c["B10"]["estimate"] > hi))]
+            low, high = ci_text(kb10, lambda v: f"{v:.4g}")
             out["warnings"].append(
                 f"the chosen parametric B10 ({chosen.family.name}, {pb10:.4g}) lies outside the Kaplan-Meier "
-                f"{int(confidence * 100)} % interval [{lo:.4g}, {'> horizon' if hi is None else f'{hi:.4g}'}] "
+                f"{int(confidence * 100)} % interval [{low}, {high}] "
                 f"(outside too: {', '.join(outside) or 'no other candidate'}): the chosen distribution does "
                 "not describe these lives; use the Kaplan-Meier B-lives")
     if design is not None:

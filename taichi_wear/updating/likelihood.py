@@ -129,7 +129,16 @@ def remaining_life(life_cycles, censored, w, alive_at_cycles: float, cycle_limit
     is the Kaplan-Meier estimate.  The interval of a B-life is the order-statistic interval
     of a quantile (the binomial one, as in the Kaplan-Meier band for equal weights) with the
     Kish effective sample size ``n_eff`` in place of n: the Monte-Carlo uncertainty of the
-    estimate from these samples."""
+    estimate from these samples.
+
+    Its lower end is the quantile p - z sqrt(p (1 - p) / n_eff) of the samples.  Where that is
+    <= 0 (n_eff < z^2 (1 - p) / p: 24 for B10 at 90 %), no order statistic bounds the B-life
+    from below at this confidence: the samples cannot rule out a B-life below the smallest
+    life they hold.  Then the lower end is None and ``ci_open_below`` is that smallest life
+    (the lower end lies below it).  Neither 0 (a bound no sample says anything about, shown as
+    if it were one) nor the smallest life (an interval [min, ...] covers less than stated: at
+    n_eff = 16 the smallest of 16 lies below the B10 with probability 1 - 0.9^16 = 0.81, not
+    0.95) would be the interval of the stated confidence."""
     life = np.asarray(life_cycles, dtype=float)
     cens = np.asarray(censored, dtype=bool)
     w = np.asarray(w, dtype=float)
@@ -145,6 +154,8 @@ def remaining_life(life_cycles, censored, w, alive_at_cycles: float, cycle_limit
     t = rem[fail][order]
     F = np.cumsum(w[fail][order])
     z = stats.norm.ppf(0.5 + confidence / 2)
+    held = t[w[fail][order] > 0]
+    smallest = float(held[0]) if len(held) else float(horizon)  # the smallest remaining life of weight > 0
 
     def at(p):
         i = np.searchsorted(F, p * (1 - 1e-12), side="left")
@@ -153,10 +164,11 @@ def remaining_life(life_cycles, censored, w, alive_at_cycles: float, cycle_limit
     def b_life(p):
         half = z * np.sqrt(p * (1 - p) / max(n_eff, 1.0))
         est, hi = at(p), at(min(p + half, 1.0))
-        lo = 0.0 if p - half <= 0 else at(p - half)
+        bounded = p - half > 0  # else no order statistic bounds it from below (docstring)
+        lo = at(p - half) if bounded else None
         hours = (lambda v: None if v is None else v * hours_per_cycle)
-        return {"estimate": est, "ci": [lo, hi], "beyond_horizon": est is None,
-                "estimate_hours": hours(est), "ci_hours": [hours(lo), hours(hi)]}
+        return {"estimate": est, "ci": [lo, hi], "ci_open_below": None if bounded else smallest,
+                "beyond_horizon": est is None, "estimate_hours": hours(est), "ci_hours": [hours(lo), hours(hi)]}
 
     a = (1 - confidence) / 2
     return {"alive_at_cycles": float(alive_at_cycles), "horizon": float(horizon), "confidence": confidence,

@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..campaign.life import ci_text
 from ..errors import SpecError
 from .likelihood import reliability_curve
 
@@ -47,7 +48,8 @@ def summary_lines(m: dict) -> list[str]:
         for b in ("B10", "B50"):
             x = r[b]
             est = "> horizon" if x["beyond_horizon"] else f"{_fmt(x['estimate'])} cycles ({_fmt(x['estimate_hours'])} h)"
-            parts.append(f"{b} {est} [{_fmt(x['ci'][0])}, {'> horizon' if x['ci'][1] is None else _fmt(x['ci'][1])}]")
+            low, high = ci_text(x, _fmt)
+            parts.append(f"{b} {est} [{low}, {high}]")
         lo, hi = r["predictive_interval"]
         parts.append(f"{int(100 * r['confidence'])} % of gearboxes like it between {_fmt(lo)} and "
                      f"{'> horizon' if hi is None else _fmt(hi)} cycles")
