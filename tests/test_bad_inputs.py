@@ -195,6 +195,25 @@ def test_a_b_life_the_samples_cannot_bound_from_below_says_so():
 
 # --- raw library warnings ---------------------------------------------------------------------------
 
+def test_analyze_of_a_saltelli_set_shows_no_library_warning(tmp_path):
+    """A Saltelli campaign (the campaign tests' 8 samples): ln Lambda does not change with k at
+    all (AB_k rows share A's history), so its bootstrap for k was degenerate and scipy warned
+    twice on stderr.  Now any warning fails the analysis here, k's index is exact and
+    friction's has an interval."""
+    spec = tmp_path / "s.toml"
+    spec.write_text(SALTELLI.format(batch=8))
+    out = tmp_path / "out"
+    assert runner.invoke(app, ["campaign", str(spec), "--out", str(out)]).exit_code == 0
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a raw warning raises, and the command fails
+        r = runner.invoke(app, ["analyze", str(out / "small"), "--json", "--no-plots"])
+    assert r.exit_code == 0, r.output
+    assert "Warning" not in r.stderr, r.stderr
+    sob = json.loads(r.stdout)["sensitivity"]["sobol"]
+    k_free = sob["k_free_life"]
+    assert k_free["first_order_ci"][0][0] == k_free["first_order_ci"][0][1] == k_free["first_order"][0]  # exact
+    assert all(v is not None for v in k_free["first_order_ci"][1])
+
 
 def test_a_huge_lognormal_sigma_is_refused_in_one_line(tmp_path):
     """sigma = 1e300 overflowed exp() in a drawn value (a warning and a drawn inf named

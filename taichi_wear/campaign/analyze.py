@@ -112,13 +112,15 @@ def _k_free_life_split(s: pd.DataFrame, spec, drawn: list, confidence: float) ->
     lam_split = sobol_from_design(ln_lam, len(drawn), confidence)
     j = drawn.index(kscale.K_INPUT)
     out = {"output": "ln(life) = ln(Lambda) - ln(k), k's share exact"}
+    scaled = lambda x: None if x is None else x * share  # noqa: E731  None: no index or interval
     for key in ("first_order", "total_order"):
-        v = [x * share for x in lam_split[key]]
+        v = [scaled(x) for x in lam_split[key]]
         v[j] = kscale.exact_k_share(kd, v_lam)
-        ci = [[lo * share, hi * share] for lo, hi in lam_split[f"{key}_ci"]]
+        ci = [[scaled(lo), scaled(hi)] for lo, hi in lam_split[f"{key}_ci"]]
         ci[j] = [v[j], v[j]]
         out[key], out[f"{key}_ci"] = v, ci
-    return out | {"n": lam_split["n"], "confidence": confidence}
+    return out | {"n": lam_split["n"], "confidence": confidence, "inert": [i for i in lam_split["inert"] if i != j],
+                  "constant": False, "degenerate": lam_split["degenerate"]}
 
 
 PRECISION_TARGETS = (0.01, 0.005)  # relative half-widths of the B10 interval the sizing is stated for
@@ -275,6 +277,20 @@ def _b_row(name: str, b: dict, hpc: float, horizon: float) -> str:
     return f"| {name} | {_num(b['estimate'])} | {lo_s} - {hi_s} | {_num(b['estimate'], hpc)} |"
 
 
+def _sobol_notes(o: dict, inputs: list) -> list[str]:
+    """What a Sobol table's exact zeros and missing intervals mean (:func:`sobol.sobol_from_design`)."""
+    notes = []
+    if o.get("constant"):
+        notes.append("The output does not vary: there is no variance to split.")
+    if o.get("inert"):
+        notes.append(f"{', '.join(inputs[i] for i in o['inert'])}: the output does not change with it at all "
+                     "(every AB_i row equals its A row): indices exactly 0.")
+    if o.get("degenerate"):
+        notes.append("'-': the bootstrap distribution of that index is degenerate (every jackknife value equal), "
+                     "so it has no interval; more samples give one.")
+    return notes
+
+
 def _markdown(s: dict) -> str:
     r = s["life"]
     c = int(r["confidence"] * 100)
@@ -334,6 +350,7 @@ def _markdown(s: dict) -> str:
                 lo2, hi2 = o["total_order_ci"][i]
                 L.append(f"| {name} | {f3(o['first_order'][i])} | {f3(lo1)} - {f3(hi1)} | "
                          f"{f3(o['total_order'][i])} | {f3(lo2)} - {f3(hi2)} |")
+            L += [f"\n{note}" for note in _sobol_notes(o, sob["inputs"])]
             L.append("")
     sp = s["sensitivity"]["spearman"]
     if sp:
