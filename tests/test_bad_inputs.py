@@ -231,6 +231,65 @@ def test_a_normal_std_wider_than_the_physical_range_is_refused(tmp_path):
 
 # --- the prior is locked while update reads it ---------------------------------------------------
 
+@pytest.fixture
+def prior_copy(prior, tmp_path):
+    """A copy of the prior result set (its own lock file beside it), for tests that replace it."""
+    root = tmp_path / "results"
+    shutil.copytree(prior, root / "prior")
+    return root / "prior"
+
+
+def test_campaign_overwrite_of_a_prior_being_read_is_refused(prior_copy, tmp_path):
+    """While an update holds its prior, ``campaign --overwrite`` (and --resume) of the prior
+    is refused in one line and the prior is untouched; once the update is over it runs, and
+    ``analyze`` of the posterior then says that its prior was replaced."""
+    from taichi_wear.updating.run import open_update
+    from taichi_wear.updating.settings import SMCSettings
+
+    obs = tmp_path / "obs.toml"
+    obs.write_text(OBS.format(value=_truth(prior_copy)))
+    spec = tmp_path / "prior.toml"
+    spec.write_text(PRIOR.replace("seed = 5", "seed = 6"))  # another campaign of the same name
+    campaign = ["campaign", str(spec), "--out", str(prior_copy.parent)]
+    before = (prior_copy / "manifest.json").read_bytes()
+    with open_update(prior_copy, obs, settings=SMCSettings(min_ess=10, particles=16, max_rounds=1, seed=3)) as up:
+        for flag in ("--overwrite", "--resume"):
+            line = one_line(runner.invoke(app, campaign + [flag]))
+            assert "a taichi-wear update is reading this result set as its prior" in line, line
+        assert (prior_copy / "manifest.json").read_bytes() == before
+        posterior = Path(up.execute()["directory"])
+    r = runner.invoke(app, campaign + ["--overwrite"])
+    assert r.exit_code == 0, r.output
+    r = runner.invoke(app, ["analyze", str(posterior), "--no-plots"])
+    assert r.exit_code == 0, r.output
+    warned = [ln for ln in r.stderr.splitlines() if ln.startswith("warning: ")]
+    assert len(warned) == 1 and str(prior_copy) in warned[0] and "was replaced" in warned[0], r.stderr
+    assert "was replaced" in (posterior / "analysis.md").read_text()
+    # the prior unchanged: analyze of the same posterior says nothing of it (the check can be passed)
+    m = json.loads((posterior / "manifest.json").read_text())
+    m["prior"]["spec_hash"] = json.loads((prior_copy / "manifest.json").read_text())["spec_hash"]
+    (posterior / "manifest.json").write_text(json.dumps(m))
+    r = runner.invoke(app, ["analyze", str(posterior), "--no-plots"])
+    assert r.exit_code == 0 and "warning: " not in r.stderr, r.stderr
+
+
+@pytest.mark.parametrize("where", ["inside", "holding"])
+def test_update_out_inside_the_prior_is_refused(prior, tmp_path, where):
+    """--out inside the prior's folder (its posterior among the prior's files), or a posterior
+    folder that would hold the prior (--overwrite would delete it), is refused and nothing
+    is written."""
+    obs = tmp_path / "obs.toml"
+    obs.write_text(OBS.format(value=_truth(prior)))
+    before = sorted(str(p.relative_to(prior)) for p in prior.rglob("*"))
+    if where == "inside":
+        args, words = ["--out", str(prior / "posteriors")], ("error: --out = ", "inside the prior result set")
+    else:
+        args, words = ["--out", str(prior.parent.parent), "--name", prior.parent.name], ("error: name = ",
+                                                                                           "would hold the prior")
+    line = one_line(runner.invoke(app, ["update", str(prior), str(obs), *args, *SMALL_UPDATE]))
+    assert all(w in line for w in words), line
+    assert sorted(str(p.relative_to(prior)) for p in prior.rglob("*")) == before
+
 
 # --- messages that name the wrong thing -----------------------------------------------------------
 

@@ -298,39 +298,70 @@ class ResultSet:
 
 
 class ResultSetLock:
-    """One writer at a time per result set: an exclusive ``flock`` on ``OUT/.<name>.lock``.
-    The kernel releases it when the holder exits or is killed, so a crash never leaves a
-    lock behind to block ``--resume``.  ``what`` names the writer in the refusal."""
+    """One writer at a time per result set, and no writer while it is read as a prior: an
+    ``flock`` on ``OUT/.<name>.lock``, exclusive for a writer (a campaign, an update's
+    posterior) and shared for a reader (``taichi-wear update`` holds one on its prior for its
+    whole run, so that ``campaign --overwrite`` cannot replace the prior under it).  The
+    kernel releases it when the holder exits or is killed, so a crash never leaves a lock
+    behind to block ``--resume``.  ``what`` names the holder in the refusal."""
 
-    def __init__(self, rs: ResultSet, what: str = "campaign"):
+    def __init__(self, rs: ResultSet, what: str = "campaign", shared: bool = False):
         self.path = rs.lock_file
         self.rs = rs
         self.what = what
+        self.shared = shared
         self.fd = None
 
     def __enter__(self):
         import fcntl
 
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        if self.shared and not self.rs.dir.is_dir():
+            return self  # no result set to read (the reader refuses it); no lock file beside nothing
+        if not self.shared:
+            self.path.parent.mkdir(parents=True, exist_ok=True)
         try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError:
+            if not self.shared:
+                raise
+            try:  # a prior in a directory this user cannot write: its lock file as it is, if there is one
+                fd = os.open(self.path, os.O_RDONLY)
+            except OSError:
+                return self  # no lock file and none can be made: no campaign of this user can write there
+        try:
+            fcntl.flock(fd, (fcntl.LOCK_SH if self.shared else fcntl.LOCK_EX) | fcntl.LOCK_NB)
         except BlockingIOError:
             holder = os.read(fd, 64).decode(errors="replace").strip() or "?"
+            readers = False
+            if not self.shared:  # held shared (by readers only) if a shared lock can still be had
+                try:
+                    fcntl.flock(fd, fcntl.LOCK_SH | fcntl.LOCK_NB)
+                    readers = True
+                except BlockingIOError:
+                    pass
             os.close(fd)
+            if readers:
+                raise SpecError("out_root", str(self.rs.dir), "a taichi-wear update is reading this result set as "
+                                f"its prior; wait for it to finish before the {self.what} replaces or changes it, or "
+                                "choose another output") from None
+            if self.shared:
+                raise SpecError("directory", str(self.rs.dir), f"another taichi-wear campaign (pid {holder}) is "
+                                "writing this result set; wait for it to finish") from None
             raise SpecError("out_root", str(self.rs.dir), f"another taichi-wear {self.what} (pid {holder}) is writing "
                             "this result set; wait for it to finish or choose another output") from None
-        os.ftruncate(fd, 0)
-        os.write(fd, str(os.getpid()).encode())
+        if not self.shared:  # the writer's pid, for the refusal of another (readers leave it alone)
+            os.ftruncate(fd, 0)
+            os.write(fd, str(os.getpid()).encode())
         self.fd = fd
         return self
 
     def __exit__(self, *exc):
         import fcntl
 
-        fcntl.flock(self.fd, fcntl.LOCK_UN)
-        os.close(self.fd)
-        self.fd = None
+        if self.fd is not None:
+            fcntl.flock(self.fd, fcntl.LOCK_UN)
+            os.close(self.fd)
+            self.fd = None
 
 
 def start_or_resume(rs: ResultSet, record_name: str, record: dict, hash_key: str, resume: bool, overwrite: bool,

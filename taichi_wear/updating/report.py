@@ -58,12 +58,38 @@ def summary_lines(m: dict) -> list[str]:
     return lines
 
 
+def prior_changed(m: dict) -> str | None:
+    """Why the prior result set a posterior was computed from is no longer the one on disk
+    (a campaign replaced or removed it since: its spec hash differs or it is gone), or None."""
+    d, was = Path(m["prior"]["directory"]), m["prior"]["spec_hash"]
+    try:
+        now = json.loads((d / "manifest.json").read_text()).get("spec_hash")
+    except (OSError, ValueError):
+        now = None
+    if now == was:
+        return None
+    if now is None:
+        return (f"the prior result set {d} is gone or incomplete: this posterior is of the prior of spec hash {was}, "
+                "which is no longer on disk")
+    return (f"the prior result set {d} was replaced after this posterior was computed (spec hash {was}, now {now}): "
+            "the posterior is of the old prior, not of the result set there now; run taichi-wear update again")
+
+
 def analyze_posterior(directory, plots: bool = True) -> dict:
-    """Write analysis.json, analysis.md and the figures of a posterior result set."""
+    """Write analysis.json, analysis.md and the figures of a posterior result set; where its
+    prior has been replaced since (:func:`prior_changed`), say so (a warning on stderr and in
+    the analysis)."""
+    import warnings
+
+    from ..errors import InputWarning
     from ..io import atomic_path
 
     d = Path(directory)
     post, prior, m = load_posterior(d)
+    changed = prior_changed(m)
+    if changed is not None:
+        warnings.warn(changed, InputWarning, stacklevel=2)
+        m = m | {"warnings": [*m.get("warnings", []), changed]}
     summary = {"name": m["name"], "kind": "posterior", "prior": m["prior"], "observations": m["observations"],
                "alive_at_cycles": m["alive_at_cycles"], "effective_sample_size": m["effective_sample_size"],
                "prior_effective_sample_size": m["prior_effective_sample_size"], "log_evidence": m["log_evidence"],

@@ -249,8 +249,18 @@ def open_update(prior_dir, obs_path, out_root=None, name: str | None = None, set
     """Check the prior result set and the observations, lock and prepare the posterior
     result set ``out_root/<name>/`` (default: beside the prior, named
     ``<prior>.<observation file stem>``), and yield an :class:`Update` to execute.
-    Every refusal comes before anything is written."""
+    Every refusal comes before anything is written.  The prior is held under a shared lock
+    until the block ends (:class:`~taichi_wear.campaign.run.ResultSetLock`): a campaign cannot
+    replace or resume it while the update reads it, so the spec hash the posterior records
+    is the prior's on disk."""
     prior_dir = Path(prior_dir).resolve()
+    with ResultSetLock(ResultSet(prior_dir.parent, prior_dir.name), "update", shared=True):
+        yield from _open_update(prior_dir, obs_path, out_root, name, settings, batch_size, resume, overwrite)
+
+
+def _open_update(prior_dir: Path, obs_path, out_root, name, settings: SMCSettings, batch_size, resume: bool,
+                 overwrite: bool):
+    """The body of :func:`open_update`, under the prior's lock."""
     samples, stages, manifest = load_result_set(prior_dir)
     if manifest.get("kind") == "posterior":
         raise SpecError("directory", str(prior_dir), "a posterior result set; update the campaign it came from")
@@ -271,6 +281,12 @@ def open_update(prior_dir, obs_path, out_root=None, name: str | None = None, set
     rs = ResultSet(root, name)
     if rs.dir == prior_dir:
         raise SpecError("name", name, "would overwrite the prior result set")
+    if prior_dir in rs.dir.parents:  # its --overwrite or --resume would change files of the prior
+        raise SpecError("out_root", str(root), f"lies inside the prior result set {prior_dir}: write the posterior "
+                        "beside it (the default) or elsewhere")
+    if rs.dir in prior_dir.parents:
+        raise SpecError("name", name, f"the posterior {rs.dir} would hold the prior result set {prior_dir} "
+                        "(--overwrite would delete it): choose another name or --out")
     inputs = list(spec.inputs)
     indep = independent_draws(samples, spec).sort_values("sample_id").reset_index(drop=True)
     kint = k_integration(spec, stages, manifest)
