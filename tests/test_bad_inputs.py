@@ -166,6 +166,49 @@ def _truth(prior: Path) -> float:
     return float(pd.read_parquet(prior / "samples.parquet")["wear_max_sun_m_at_10000"].median() * 1e6)
 
 
+CONFLICTS = {
+    # 3.9e-6 given in um: a value in m written with the unit "um" (the wear of 3.9 um read as
+    # 3.9 pm); the posterior of k is pressed against the grid's lower edge (30 % of it beyond the
+    # prior's 1e-6 quantile), the best fit 3.7 sigma off
+    "unit slip": (dict(quantity="wear_max_sun_m", value=3.9e-6, unit="um", std=0.2), "below its prior's 1e-06"),
+    # at 1 cycle every sample at every k predicts no wear: the likelihood is flat, the posterior
+    # would be the prior (log evidence -175.6), and the best fit is 19.5 sigma off
+    "cycles = 1": (dict(quantity="wear_max_sun_m", value=3.9, unit="um", std=0.2, cycles=1.0), "chi^2 = 380"),
+    # alive at 3e4 cycles needs k 5.6 sigma below the prior's median
+    "alive far too long": (dict(quantity="wear_max_sun_m", value=1.0, unit="um", std=0.05,
+                                extra="alive_at_cycles = 3e4\n"), "below its prior's 1e-06"),
+}
+
+
+@pytest.mark.parametrize("case", list(CONFLICTS))
+def test_a_prior_data_conflict_is_refused(prior, tmp_path, case):
+    kw, words = CONFLICTS[case]
+    refused_update(prior, tmp_path, observation(**kw), "error: observations = ", "prior-data conflict", words)
+
+
+def test_an_observation_the_prior_expects_is_no_conflict(prior):
+    """The criterion is not always on: the median wear of the prior's own samples, and one 2.2
+    sigma below the median k (alive at 1.5e4), pass it."""
+    from taichi_wear.campaign.analyze import load_result_set
+    from taichi_wear.campaign.design import independent_draws
+    from taichi_wear.campaign.spec import parse_spec
+    from taichi_wear.updating.observations import parse_observations
+    from taichi_wear.updating.run import k_integration, particles_from, prior_data_conflict
+
+    samples, stages, manifest = load_result_set(prior)
+    spec = parse_spec(manifest["spec_resolved"])
+    for alive in (None, 1.5e4):
+        data = {"observation": [{"cycles": 1e4, "quantity": "wear_max_sun_m", "value": 1.0 if alive else _truth(prior),
+                                 "unit": "um", "std": 0.05}]}
+        if alive:
+            data["alive_at_cycles"] = alive
+        obs = parse_observations(data, stages.columns, spec.life.cycle_limit)
+        kint = k_integration(spec, stages, manifest)
+        indep = independent_draws(samples, spec).sort_values("sample_id").reset_index(drop=True)
+        particles = particles_from(indep, stages, obs, list(spec.inputs), "prior", kint)
+        assert prior_data_conflict(particles, obs, kint) is None
+
+
 # --- an interval that is wrong: no lower end the samples can give ---------------------------------
 
 def test_a_b_life_the_samples_cannot_bound_from_below_says_so():

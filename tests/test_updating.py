@@ -338,12 +338,14 @@ def test_min_ess_above_the_particles_refused(prior_run, tmp_path):
 
 
 def test_observations_nobody_could_have_made_are_refused(prior_run, tmp_path):
-    """Alive at 3e4 cycles: every prior sample has ended by then at the k it was run with, but
-    with k integrated out a small enough k keeps each alive, so the update goes on and puts
-    the posterior where the gearbox survives; with k held as drawn (k not integrable) it is
-    refused, as no sample could have made the observations."""
+    """Alive at 1.5e4 cycles: every prior sample has ended by then at the k it was run with
+    (the smallest k drawn gives 1.35e4), but with k integrated out a small enough k (2.2
+    sigma below the median) keeps each alive, so the update goes on and puts the posterior
+    where the gearbox survives; with k held as drawn (k not integrable) it is refused, as no
+    sample could have made the observations.  (Alive at 3e4 needs k 5.6 sigma below the
+    median: a prior-data conflict, refused; tests/test_bad_inputs.py.)"""
     root, m_ok = prior_run
-    late = OBS.format(value=1.0).replace('description = "one replica of the sun flank"', "alive_at_cycles = 3e4")
+    late = OBS.format(value=1.0).replace('description = "one replica of the sun flank"', "alive_at_cycles = 1.5e4")
     bad = tmp_path / "late.toml"
     bad.write_text(late)
     r = runner.invoke(app, ["update", str(root / "out" / "prior"), str(bad), "--out", str(tmp_path / "o"),
@@ -351,7 +353,7 @@ def test_observations_nobody_could_have_made_are_refused(prior_run, tmp_path):
     assert r.exit_code == 0, r.output
     m = json.loads(r.stdout)
     post = pd.read_parquet(tmp_path / "o" / "prior.late" / "posterior.parquet")
-    assert ((post["life_cycles"] > 3e4) | post["censored"]).all() and m["log_evidence"] < m_ok["log_evidence"]
+    assert ((post["life_cycles"] > 1.5e4) | post["censored"]).all() and m["log_evidence"] < m_ok["log_evidence"]
     # the same prior with its wear coefficient held as drawn: listed per sample, nothing to integrate
     import shutil
 

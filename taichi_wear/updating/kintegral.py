@@ -77,6 +77,7 @@ class Marginal:
     log_likelihood: np.ndarray   # [N] ln sum_g L_i(k_g) p_g (-inf: no k makes the observations possible)
     conditional: np.ndarray      # [N, G] posterior probabilities of the grid's k given the sample
     predicted: np.ndarray        # [N, J] posterior-mean prediction of each observation
+    best_log_likelihood: np.ndarray | None = None  # [N] max_g ln L_i(k_g): the sample's best fit over k
 
 
 def marginal_likelihood(stages: pd.DataFrame, samples: pd.DataFrame, obs: Observations, grid: KGrid) -> Marginal:
@@ -119,7 +120,7 @@ def marginal_likelihood(stages: pd.DataFrame, samples: pd.DataFrame, obs: Observ
         if finite[i]:
             for q, jq in by_q.items():
                 predicted[i, jq] = cond[i] @ np.nan_to_num(read(lam, vals, q, jq))
-    return Marginal(log_l, cond, predicted)
+    return Marginal(log_l, cond, predicted, np.max(ll, axis=1))
 
 
 def stratified_k(conditional: np.ndarray, grid: KGrid, strata: int = STRATA) -> np.ndarray:

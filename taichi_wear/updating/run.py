@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 import pandas as pd
+from scipy import stats
 
 from ..campaign.analyze import load_result_set
 from ..campaign.design import independent_draws
@@ -47,6 +48,7 @@ class KIntegration:
     horizon_m2_per_N: float | None
     reason: str
     conditional: dict = field(default_factory=dict)  # (source, sample id) -> [G] posterior of k given the sample
+    best: dict = field(default_factory=dict)         # (source, sample id) -> max over k of ln L (its best fit)
 
     @property
     def on(self) -> bool:
@@ -90,6 +92,7 @@ def particles_from(samples: pd.DataFrame, stages: pd.DataFrame, obs: Observation
         m = marginal_likelihood(stages, samples, obs, kint.grid)
         df["log_likelihood"], pred = m.log_likelihood, m.predicted
         kint.conditional.update({(source, int(i)): c for i, c in zip(ids, m.conditional)})
+        kint.best.update({(source, int(i)): float(b) for i, b in zip(ids, m.best_log_likelihood)})
     else:
         pred = predict(stages, ids, obs)
         df["log_likelihood"] = log_likelihood(pred, obs, samples["life_cycles"], samples["censored"],
@@ -98,6 +101,69 @@ def particles_from(samples: pd.DataFrame, stages: pd.DataFrame, obs: Observation
     df["source"] = pd.array([source] * len(df), dtype="string")
     df["source_sample_id"] = ids
     return df
+
+
+# prior-data conflict (prior_data_conflict): the prior probability of each tail of k, the
+# posterior mass in one that is a conflict, and the chi-square tail probability of the best fit
+CONFLICT_TAIL = 1e-6
+CONFLICT_EDGE_MASS = 0.1
+CONFLICT_P_VALUE = 1e-6
+
+
+def prior_data_conflict(prior: pd.DataFrame, obs: Observations, kint: KIntegration) -> str | None:
+    """Why the observations conflict with the campaign's prior, or None: two criteria, each
+    of which the observations of a gearbox the prior describes meet with probability at most
+    ~1e-5, so that a refusal is a unit slip, a wrong cycle count or quantity, or a prior
+    that excludes this gearbox -- never an update that merely narrows.
+
+    * Misfit.  The best fit of any sample at any wear coefficient (its largest likelihood
+      over the k grid, or the sample's own with k not integrated) has chi^2 = sum_j r_j^2
+      of its standardised residuals.  The gearbox's own history gives chi^2 ~ chi^2_J (J
+      observations, Gaussian errors of the stated std); were the gearbox among the prior's,
+      the best fit would do at least about as well.  P(chi^2_J >= chi^2) < ``CONFLICT_P_VALUE``
+      (1e-6: 4.9 sigma for one observation) says no gearbox the campaign describes fits.  The
+      log evidence alone is no criterion: it scales with ln std and J, and a flat likelihood
+      (an observation at 1 cycle, where every sample and k predict no wear) leaves the
+      posterior equal to the prior while no sample comes near the value.
+    * Edge.  With k integrated out, the posterior mass of k in either tail of its prior
+      beyond the ``CONFLICT_TAIL`` quantile (1e-6; the grid itself stops at 1e-9, about
+      +-6 sigma of a lognormal: kintegral.GRID_TAIL).  Averaged over the data the prior
+      predicts, the posterior probability of a region is its prior probability (Bayes'
+      law), so by Markov's inequality a posterior mass >= ``CONFLICT_EDGE_MASS`` (0.1) in a
+      tail of prior mass 1e-6 arises with probability <= 1e-5 (2e-5 for either tail) when
+      the prior is right.  A posterior pressed against the grid's edge (a wear depth given in
+      the wrong unit: 30 % of the mass beyond the 1e-6 quantile in the tests' case; a
+      gearbox alive far beyond the lives the prior allows) is one, and its shape there is
+      the grid's cut, not the data's.  Wear grows more slowly than k N early in life, so a
+      wear depth a factor 0.55 below the prior's median already asks for k at the prior's
+      1e-6 quantile."""
+    ll = prior["log_likelihood"].to_numpy(dtype=float)
+    keys = [(s, int(i)) for s, i in zip(prior["source"], prior["source_sample_id"])]
+    best = np.array([kint.best[k] for k in keys]) if kint.on else ll
+    if not np.isfinite(best).any():
+        return None  # no sample is consistent at all: refused as such by the caller
+    J = len(obs.cycles)
+    const = float(np.sum(-np.log(obs.std_si) - 0.5 * np.log(2 * np.pi)))
+    chi2 = max(-2.0 * (float(np.max(best[np.isfinite(best)])) - const), 0.0)
+    p_value = float(stats.chi2.sf(chi2, J))
+    if p_value < CONFLICT_P_VALUE:
+        return (f"prior-data conflict: no sample of the campaign fits them at any wear coefficient (the best fit "
+                f"has chi^2 = {chi2:.4g} over {J} observation(s), P = {p_value:.2g} < {CONFLICT_P_VALUE:g}: "
+                f"{np.sqrt(chi2 / J):.3g} standard deviations off on average); check the observations' values, "
+                "units, cycles and quantities, or run a campaign whose prior covers this gearbox")
+    if kint.on:
+        k_post = normalized(ll) @ np.stack([kint.conditional[k] for k in keys])
+        mass, above = kint.grid.mass, np.cumsum(kint.grid.mass[::-1])[::-1]  # prior mass up to / from each cell
+        tails = {"below": (np.cumsum(mass) <= CONFLICT_TAIL, CONFLICT_TAIL),
+                 "above": (above <= CONFLICT_TAIL, 1 - CONFLICT_TAIL)}
+        for side, (cells, q) in tails.items():
+            share = float(k_post[cells].sum())
+            if share >= CONFLICT_EDGE_MASS:
+                return (f"prior-data conflict: they put {share:.0%} of the posterior of the wear coefficient {side} "
+                        f"its prior's {q:g} quantile, at the edge of the prior (a region the prior gives "
+                        f"{CONFLICT_TAIL:g} of its mass); check the observations' values, units, cycles and "
+                        "quantities, or run a campaign whose prior of k covers this gearbox")
+    return None
 
 
 class Update:
@@ -294,6 +360,9 @@ def _open_update(prior_dir: Path, obs_path, out_root, name, settings: SMCSetting
     if not np.isfinite(prior["log_likelihood"]).any():
         raise SpecError("observations", str(obs_path), "no sample of the campaign is consistent with them (each "
                         f"diverged or reached end of life before {obs.alive_at_cycles:g} cycles)")
+    conflict = prior_data_conflict(prior, obs, kint)
+    if conflict is not None:
+        raise SpecError("observations", str(obs_path), conflict)
     ok = indep[indep["status"] == "ok"]
     hpc = float((ok["life_hours"] / ok["life_cycles"]).iloc[0])
     batch = batch_size or spec.execution.batch_size
