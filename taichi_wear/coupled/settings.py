@@ -24,7 +24,7 @@ new value like the constructor does.
 from __future__ import annotations
 
 import dataclasses
-from typing import Annotated, Literal, Optional
+from typing import Literal, Optional
 
 from pydantic import ConfigDict, Field
 from pydantic.dataclasses import dataclass
