@@ -626,6 +626,21 @@ def planet_sharing(
         typer.echo(f"wrote {p}")
 
 
+# --batch-size, the old name of --histories-per-shard (hidden; it warns, _histories_per_shard)
+OLD_BATCH_SIZE_OPT = typer.Option(None, "--batch-size", callback=ranged(L.HISTORIES_PER_SHARD), hidden=True)
+
+
+def _histories_per_shard(given: Optional[int], old: Optional[int]) -> Optional[int]:
+    """--histories-per-shard, or its old name --batch-size with a warning."""
+    if old is None:
+        return given
+    if given is not None:
+        raise SpecError("--batch-size", old, "given with --histories-per-shard, its new name: give one")
+    warnings.warn("--batch-size is now --histories-per-shard (it counts coupled histories per shard, not samples)",
+                  InputWarning, stacklevel=2)
+    return old
+
+
 @app.command()
 @cli_errors
 def campaign(
@@ -634,9 +649,11 @@ def campaign(
                                           help=_range_help("Override the spec's sample count.", L.SAMPLES)),
     out: Path = typer.Option(Path("results"), help="Output root; the result set goes to OUT/<name>/."),
     arch: Arch = typer.Option(Arch.cpu, help="Taichi backend."),
-    batch_size: Optional[int] = typer.Option(None, callback=ranged(L.BATCH_SIZE), help=_range_help(
-        "Coupled histories per shard (one batched Taichi run each; samples that differ in the wear "
-        "coefficient alone share one).", L.BATCH_SIZE)),
+    histories_per_shard: Optional[int] = typer.Option(
+        None, callback=ranged(L.HISTORIES_PER_SHARD), help=_range_help(
+            "Coupled histories per shard (one batched Taichi run each; samples that differ in the wear "
+            "coefficient alone share one).", L.HISTORIES_PER_SHARD)),
+    batch_size: Optional[int] = OLD_BATCH_SIZE_OPT,
     resume: bool = typer.Option(False, help="Finish an interrupted campaign, recomputing missing or damaged shards."),
     overwrite: bool = typer.Option(False, help="Replace an existing result set of this name."),
     scheduler: Optional[str] = typer.Option(None, help="Run shards on a Dask scheduler, tcp://HOST:PORT."),
@@ -665,7 +682,7 @@ def campaign(
         from .campaign.distributed import dask_executor
 
         executor = dask_executor(scheduler, workers)
-    spec, text = load_spec(spec_path, samples, batch_size)
+    spec, text = load_spec(spec_path, samples, _histories_per_shard(histories_per_shard, batch_size))
     with open_campaign(spec, text, out, resume=resume, overwrite=overwrite) as run:  # refuses before any work
         from rich.console import Console
         from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
@@ -705,8 +722,10 @@ def update(
         "Refinement rounds at most.", L.MAX_ROUNDS)),
     seed: int = typer.Option(_SMC.seed, callback=ranged(L.SEED), help="Seed of resampling and proposals."),
     arch: Arch = typer.Option(Arch.cpu, help="Taichi backend."),
-    batch_size: Optional[int] = typer.Option(None, callback=ranged(L.BATCH_SIZE), help=_range_help(
-        "Coupled histories per shard of the refinement rounds (default: the prior's).", L.BATCH_SIZE)),
+    histories_per_shard: Optional[int] = typer.Option(
+        None, callback=ranged(L.HISTORIES_PER_SHARD), help=_range_help(
+            "Coupled histories per shard of the refinement rounds (default: the prior's).", L.HISTORIES_PER_SHARD)),
+    batch_size: Optional[int] = OLD_BATCH_SIZE_OPT,
     resume: bool = typer.Option(False, help="Finish an interrupted update."),
     overwrite: bool = typer.Option(False, help="Replace an existing posterior of this name."),
     as_json: bool = typer.Option(False, "--json", help="Print the manifest as one JSON object on stdout."),
@@ -723,7 +742,8 @@ def update(
     from .updating.run import open_update
 
     settings = _SMCSettings(min_ess=min_ess, particles=particles, max_rounds=max_rounds, seed=seed)
-    with open_update(directory, observations, out, name, settings, batch_size, resume, overwrite) as up:
+    with open_update(directory, observations, out, name, settings, _histories_per_shard(histories_per_shard, batch_size),
+                     resume, overwrite) as up:
         from rich.console import Console
         from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 

@@ -112,7 +112,7 @@ QUADRATURE_POINTS = Range(2, 256, "Gauss points per potential-energy integral")
 # --- campaign size --------------------------------------------------------------------------
 SAMPLES = Range(1, 10_000_000, "samples of one campaign")
 BENCH_COUPLED_SAMPLES = Range(0, 65536, "samples of the coupled-loop timing of bench (0: none)")
-BATCH_SIZE = Range(1, 1_000_000, "coupled histories per shard (one batched Taichi run; samples that differ in k alone share one)")
+HISTORIES_PER_SHARD = Range(1, 1_000_000, "coupled histories per shard (one batched Taichi run; samples that differ in k alone share one)")
 WORKERS = Range(1, 4096, "Dask worker processes of a local cluster")
 SEED = Range(0, 2**63 - 1, "numpy SeedSequence entropy")
 

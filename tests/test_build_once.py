@@ -75,7 +75,7 @@ def test_the_geometry_and_the_dynamic_model_are_built_once_per_campaign(monkeypa
     monkeypatch.setattr(model, "_assemble", lambda stage: models.append(1) or real_model(stage))
     spec = parse_spec({"name": "once", "samples": 3, "seed": 1, "life": {"wear_limit_m": 8e-6, "cycle_limit": 2e3},
                        "simulation": {"n_profile": 21, "steps_per_period": 256, "first_settle_periods": 2},
-                       "execution": {"batch_size": 1},
+                       "execution": {"histories_per_shard": 1},
                        "inputs": {"friction_coefficient": {"distribution": "uniform", "low": 0.1, "high": 0.2}}})
     manifest = run_campaign(spec, "", out_root=tmp_path)
     assert len(manifest["shards"]) == 3  # three shards, one history each

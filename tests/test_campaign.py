@@ -44,7 +44,7 @@ max_increment_m = 1e-6
 [outputs]
 milestones = [1e4]
 [execution]
-batch_size = {batch}
+histories_per_shard = {batch}
 """
 
 
@@ -491,3 +491,34 @@ def test_the_pins_campaign_spec_checks_draws_and_wears_each_planet_on_its_own(tm
     assert (samples["load_sharing_factor_sp_initial"] > 1.0 + 1e-3).all()  # unequal pins: unequal shares
     own = samples[[f"wear_max_planet_sun_side_p{n}_m_at_1000" for n in range(4)]].to_numpy()
     assert (own.max(1) > own.min(1) * (1 + 1e-3)).all()  # the planets wear apart
+
+
+def test_the_old_name_of_histories_per_shard_still_works_with_a_warning(tmp_path):
+    """execution.batch_size (and --batch-size) counted samples once and counts coupled histories
+    now: the old names are read as execution.histories_per_shard (--histories-per-shard) with a
+    one-line warning; both names at once are refused, one line, exit 2, nothing written."""
+    import warnings
+
+    from taichi_wear.campaign.spec import load_spec, parse_spec
+    from taichi_wear.errors import InputWarning
+
+    old = SMALL.format(sampling="lhs", batch=2).replace("histories_per_shard = 2", "batch_size = 3")
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        spec = parse_spec(__import__("tomllib").loads(old))
+    assert spec.execution.histories_per_shard == 3
+    assert [w.category for w in caught] == [InputWarning] and "histories_per_shard" in str(caught[0].message)
+    path = tmp_path / "old.toml"
+    path.write_text(old)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", InputWarning)
+        assert load_spec(path, histories_per_shard=5)[0].execution.histories_per_shard == 5  # the option wins
+    both = tmp_path / "both.toml"
+    both.write_text(old.replace("batch_size = 3", "batch_size = 3\nhistories_per_shard = 3"))
+    r = runner.invoke(app, ["campaign", str(both), "--out", str(tmp_path / "out")])
+    lines = [ln for ln in r.output.splitlines() if ln.strip()]
+    assert r.exit_code == 2 and len(lines) == 1 and "execution.batch_size" in lines[0], r.output
+    assert not (tmp_path / "out" / "small").exists()
+    r = runner.invoke(app, ["campaign", str(path), "--out", str(tmp_path / "out"), "--batch-size", "2",
+                            "--histories-per-shard", "2"])
+    assert r.exit_code == 2 and "--batch-size" in r.output

@@ -131,7 +131,7 @@ profiles = true
 profile_decimation = 1
 milestones = [5e3, 1.5e4]
 [execution]
-batch_size = 3
+histories_per_shard = 3
 """
 
 

@@ -262,7 +262,7 @@ def test_update_is_batch_independent_and_deterministic(prior_run):
     root, _ = prior_run
     a = pd.read_parquet(root / "out" / "prior.obs" / "posterior.parquet")
     r = runner.invoke(app, ["update", str(root / "out" / "prior"), str(root / "obs.toml"), *UPDATE_OPTS,
-                            "--batch-size", "3", "--name", "batch3"])
+                            "--histories-per-shard", "3", "--name", "batch3"])
     assert r.exit_code == 0, r.output
     b = pd.read_parquet(root / "out" / "batch3" / "posterior.parquet")
     pd.testing.assert_frame_equal(a, b, check_exact=True)
@@ -273,7 +273,7 @@ def test_update_kill_9_then_resume_equals_uninterrupted(prior_run, tmp_path):
     root, _ = prior_run
     out = tmp_path / "post"
     cmd = [sys.executable, "-m", "taichi_wear.cli", "update", str(root / "out" / "prior"), str(root / "obs.toml"),
-           *UPDATE_OPTS, "--batch-size", "4", "--out", str(out)]
+           *UPDATE_OPTS, "--histories-per-shard", "4", "--out", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
     shard = out / "prior.obs" / "rounds" / "round-000" / "shards" / "samples-00000.parquet"
     deadline = time.time() + 240
@@ -284,10 +284,10 @@ def test_update_kill_9_then_resume_equals_uninterrupted(prior_run, tmp_path):
     proc.wait()
     assert not (out / "prior.obs" / "manifest.json").exists()
     r = runner.invoke(app, ["update", str(root / "out" / "prior"), str(root / "obs.toml"), *UPDATE_OPTS,
-                            "--batch-size", "4", "--out", str(out)])
+                            "--histories-per-shard", "4", "--out", str(out)])
     assert r.exit_code == 2 and "--resume" in r.output  # an interrupted posterior is kept
     r = runner.invoke(app, ["update", str(root / "out" / "prior"), str(root / "obs.toml"), *UPDATE_OPTS,
-                            "--batch-size", "4", "--out", str(out), "--resume"])
+                            "--histories-per-shard", "4", "--out", str(out), "--resume"])
     assert r.exit_code == 0, r.output
     a = pd.read_parquet(root / "out" / "prior.obs" / "posterior.parquet")
     b = pd.read_parquet(out / "prior.obs" / "posterior.parquet")

@@ -39,11 +39,11 @@ def history_heads(spec: CampaignSpec, design: pd.DataFrame | None = None) -> np.
 
 
 def shard_members(spec: CampaignSpec, history: np.ndarray | None = None) -> list[np.ndarray]:
-    """The sample ids of every shard: ``execution.batch_size`` coupled histories each and the
+    """The sample ids of every shard: ``execution.histories_per_shard`` coupled histories each and the
     samples that read them (:func:`taichi_wear.campaign.sharing.shard_members`)."""
     from .sharing import shard_members as members
 
-    return members(history_heads(spec) if history is None else history, spec.execution.batch_size)
+    return members(history_heads(spec) if history is None else history, spec.execution.histories_per_shard)
 
 
 def run_settings(spec: CampaignSpec):

@@ -158,7 +158,9 @@ class Outputs(Strict):
 
 
 class Execution(Strict):
-    batch_size: L.BATCH_SIZE.int_type = 256
+    # coupled histories per shard, one batched Taichi run each (samples that differ in k alone share
+    # a history, docs/model.md section 12); 256 keeps a shard of the default campaign under 0.6 GB
+    histories_per_shard: L.HISTORIES_PER_SHARD.int_type = 256
 
 
 class CampaignSpec(Strict):
@@ -203,11 +205,36 @@ def _spread_range(key: str, dist, rng: L.Range) -> None:
                         f"({rng.reason})")
 
 
+# keys whose name changed with their meaning: (section, old, new, why); the old name is read as
+# the new one, with a warning, so that a spec written for an older release still runs
+RENAMED = (("execution", "batch_size", "histories_per_shard",
+            "it counts coupled histories per shard, not samples, since samples that differ in k alone share one"),)
+
+
+def _renamed_keys(data: dict) -> dict:
+    """``data`` with every old key of :data:`RENAMED` under its new name (a one-line
+    :class:`~taichi_wear.errors.InputWarning` each); both names given is refused."""
+    import warnings
+
+    from ..errors import InputWarning
+
+    for section, old, new, why in RENAMED:
+        sec = data.get(section)
+        if isinstance(sec, dict) and old in sec:
+            if new in sec:
+                raise SpecError(f"{section}.{old}", sec[old], f"given with {section}.{new}, its new name: give one")
+            warnings.warn(f"{section}.{old} is now {section}.{new} ({why}); read as {section}.{new} = {sec[old]!r}",
+                          InputWarning, stacklevel=3)
+            data = {**data, section: {(new if k == old else k): v for k, v in sec.items()}}
+    return data
+
+
 def parse_spec(data: dict) -> CampaignSpec:
     """Validate a mapping into a spec: keys, types, choices and the physical range of every
     value given (the schema; cheap, pure, no Taichi).  What needs the gear set and its physics
     (the stage build, the planets a pin input names, RK4 stability, the values a distribution
     draws) is checked once, when a campaign opens (:func:`taichi_wear.campaign.plan.check_campaign`)."""
+    data = _renamed_keys(data)
     if isinstance(data.get("name"), str) and not NAME_RE.match(data["name"]):
         raise SpecError("name", data["name"], "letters, digits, '_', '.', '-' only, not starting with '.' "
                         "(the result set is written to OUT/<name>/)")
@@ -262,13 +289,15 @@ def drawn_inputs(spec: CampaignSpec) -> list[str]:
     return [k for k, d in spec.inputs.items() if d.distribution not in ("fixed", "grid", "listed")]
 
 
-def load_spec(path: str | Path, samples: int | None = None, batch_size: int | None = None) -> tuple[CampaignSpec, str]:
+def load_spec(path: str | Path, samples: int | None = None,
+              histories_per_shard: int | None = None) -> tuple[CampaignSpec, str]:
     """(spec, TOML text) of a spec file, with command-line overrides of samples and batch size."""
     data, text = read_toml(path, "spec")
     if samples is not None:
         data["samples"] = samples
-    if batch_size is not None:
-        data.setdefault("execution", {})["batch_size"] = batch_size
+    if histories_per_shard is not None:
+        data = _renamed_keys(data)
+        data.setdefault("execution", {})["histories_per_shard"] = histories_per_shard
     return parse_spec(data), text
 
 

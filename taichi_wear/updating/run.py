@@ -171,10 +171,10 @@ class Update:
     """A prepared update whose posterior result set this process holds the lock of."""
 
     def __init__(self, prior_dir: Path, spec: CampaignSpec, prior: pd.DataFrame, obs: Observations, obs_text: str,
-                 settings: SMCSettings, batch_size: int, rs: ResultSet, record: dict, hours_per_cycle: float,
+                 settings: SMCSettings, histories_per_shard: int, rs: ResultSet, record: dict, hours_per_cycle: float,
                  kint: KIntegration):
         self.prior_dir, self.spec, self.prior, self.obs, self.obs_text = prior_dir, spec, prior, obs, obs_text
-        self.settings, self.batch_size, self.rs, self.record = settings, batch_size, rs, record
+        self.settings, self.histories_per_shard, self.rs, self.record = settings, histories_per_shard, rs, record
         self.hours_per_cycle = hours_per_cycle
         self.kint = kint
         self.space = InputSpace(spec, held=(K,) if kint.on else ())  # an integrated k is never sampled
@@ -190,7 +190,7 @@ class Update:
             if self.spec.inputs[k].distribution != "fixed":
                 d["inputs"][k] = {"distribution": "listed", "values": [float(v) for v in proposals[k]]}
         d["outputs"] |= {"stages": True, "profiles": False}
-        d["execution"]["batch_size"] = self.batch_size
+        d["execution"]["histories_per_shard"] = self.histories_per_shard
         if self.kint.on:  # every history to the prior's k-free horizon, whatever k it is run at
             d["life"]["k_free_horizon_m2_per_N"] = self.kint.horizon_m2_per_N
         return d, to_toml(d)
@@ -312,7 +312,7 @@ def default_name(prior_dir: Path, obs_path: Path) -> str:
 
 @contextlib.contextmanager
 def open_update(prior_dir, obs_path, out_root=None, name: str | None = None, settings: SMCSettings = SMCSettings(),
-                batch_size: int | None = None, resume: bool = False, overwrite: bool = False):
+                histories_per_shard: int | None = None, resume: bool = False, overwrite: bool = False):
     """Check the prior result set and the observations, lock and prepare the posterior
     result set ``out_root/<name>/`` (default: beside the prior, named
     ``<prior>.<observation file stem>``), and yield an :class:`Update` to execute.
@@ -322,10 +322,10 @@ def open_update(prior_dir, obs_path, out_root=None, name: str | None = None, set
     is the prior's on disk."""
     prior_dir = Path(prior_dir).resolve()
     with ResultSetLock(ResultSet(prior_dir.parent, prior_dir.name), "update", shared=True):
-        yield from _open_update(prior_dir, obs_path, out_root, name, settings, batch_size, resume, overwrite)
+        yield from _open_update(prior_dir, obs_path, out_root, name, settings, histories_per_shard, resume, overwrite)
 
 
-def _open_update(prior_dir: Path, obs_path, out_root, name, settings: SMCSettings, batch_size, resume: bool,
+def _open_update(prior_dir: Path, obs_path, out_root, name, settings: SMCSettings, histories_per_shard, resume: bool,
                  overwrite: bool):
     """The body of :func:`open_update`, under the prior's lock."""
     samples, stages, manifest = load_result_set(prior_dir)
@@ -366,11 +366,11 @@ def _open_update(prior_dir: Path, obs_path, out_root, name, settings: SMCSetting
         raise SpecError("observations", str(obs_path), conflict)
     ok = indep[indep["status"] == "ok"]
     hpc = float((ok["life_hours"] / ok["life_cycles"]).iloc[0])
-    batch = batch_size or spec.execution.batch_size
+    batch = histories_per_shard or spec.execution.histories_per_shard
     record = {"prior": {"directory": str(prior_dir), "name": manifest["name"], "spec_hash": manifest["spec_hash"],
                         "samples_used": int(len(prior))},
               "observations_given": obs_text, "observations": obs.as_records(),
-              "alive_at_cycles": obs.alive_at_cycles, "settings": asdict(settings) | {"batch_size": batch},
+              "alive_at_cycles": obs.alive_at_cycles, "settings": asdict(settings) | {"histories_per_shard": batch},
               "k_integration": kint.record()}
     record["update_hash"] = hashlib.sha256(json.dumps(
         {k: v for k, v in record.items() if k != "observations_given"}, sort_keys=True).encode()).hexdigest()[:16]

@@ -52,7 +52,7 @@ max_increment_m = 2e-6
 [outputs]
 milestones = [2e4, 4e4]
 [execution]
-batch_size = {batch}
+histories_per_shard = {batch}
 """
 OBSERVED_AT = (2e4, 4e4)
 SCENARIOS = {"wear": {"quantity": "wear_max_sun_m", "std": 2e-7},
