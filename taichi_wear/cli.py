@@ -126,6 +126,13 @@ def cli_errors(fn):
         except Exception as exc:  # unreadable data files (pyarrow), reported as such
             if type(exc).__module__.startswith("pyarrow"):
                 fail(f"unreadable result file: {exc}")
+            from pydantic import ValidationError
+
+            if isinstance(exc, ValidationError):  # a setting the library derived outside its range: one line
+                from .config import translate
+
+                err = translate(exc, root="settings")
+                fail(err.line(FLAGS.get(err.key, err.key)))
             raise
 
     return wrapper
@@ -551,13 +558,23 @@ def converge(
 
     Example: taichi-wear converge --n-profile 161 --steps 512 --json
     """
-    from .coupled.convergence import convergence_study, format_table, reference_settings
+    from .coupled.convergence import convergence_study, format_table, reference_settings, refinements
 
     stage = _stage(gearset, set_)
     if not stage.involute:
         raise SpecError("kind", stage.gearset.kind, "wear needs an involute gear set")
     base = _resolution(_W(), locals())
-    res = convergence_study(stage, base, reference_settings(base) if reference else None)
+    from pydantic import ValidationError
+
+    from .config import translate
+
+    try:  # every refined setting in its range before any run (the ranges of coupled/settings.py)
+        refinements(base)
+        ref = reference_settings(base) if reference else None
+    except ValidationError as exc:
+        e = translate(exc, root="settings")
+        raise SpecError(e.key, e.value, f"a refinement of the study's base: {e.reason}") from None
+    res = convergence_study(stage, base, ref)
     if as_json:
         sys.stdout.write(json.dumps(res) + "\n")
         return
@@ -868,6 +885,9 @@ def twin(
     Example: taichi-wear twin --out results/twin
     """
     _check_out_dir(out, True, [])
+    if min_ess > particles:  # refused before two campaigns run, as update would refuse it after
+        raise SpecError("--min-ess", min_ess, f"cannot exceed --particles ({particles}): a refinement round of "
+                        "that many particles never reaches it")
     from .updating.twin import run as run_twin
 
     res = run_twin(out, truths, prior_samples, particles, min_ess, seed, arch.value,

@@ -105,7 +105,8 @@ STEPS_PER_PERIOD = Range(16, 8192, "RK4 steps per mesh period (stability is chec
 SETTLE_PERIODS = Range(0, 10_000, "mesh periods integrated before recording")
 RECORD_PERIODS = Range(1, 1_000, "whole mesh periods recorded per stage")
 PERIODS = Range(1, 100_000, "mesh periods of one dynamic run")
-N_PROFILE = Range(5, 2561, "grid points per flank (2561: 4 um spacing, far under the Hertz contact width)")
+N_PROFILE = Range(5, 10241, "grid points per flank (2561: 4 um spacing, far under the Hertz contact width; up to 4 x 2561 - 3 "
+                  "for the convergence reference of the finest grid, taichi-wear converge --reference)")
 MESH_POSITIONS = Range(8, 100_000, "mesh positions per base pitch")
 QUADRATURE_POINTS = Range(2, 256, "Gauss points per potential-energy integral")
 

@@ -103,7 +103,7 @@ class SampleInputs:
 
 PIN_FIELDS = ("pin_radial_m", "pin_tangential_m")
 # planet n of any set (a number without leading zeros): whether the set has planet n is the
-# campaign's physics check (campaign.run.check_campaign), which knows the set
+# campaign's physics check (campaign.plan.check_campaign), which knows the set
 PIN_INPUT = re.compile(r"^pin_(?P<dir>radial|tangential)_p(?P<n>0|[1-9][0-9]*)_m$")
 MAX_PLANETS = 8  # gearset._Common.n_planets
 

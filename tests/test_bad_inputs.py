@@ -138,8 +138,26 @@ IMPOSSIBLE = [  # (quantity, value, unit, why impossible)
 
 @pytest.mark.parametrize("quantity,value,unit,why", IMPOSSIBLE, ids=[q for q, *_ in IMPOSSIBLE])
 def test_impossible_observations_are_refused(prior, tmp_path, quantity, value, unit, why):
-    refused_update(prior, tmp_path, observation(quantity, value, unit, std=abs(value) / 10 or 1e-3),
+    # a 1 % error: every value above lies outside its range by far more than 5 of them
+    refused_update(prior, tmp_path, observation(quantity, value, unit, std=abs(value) / 100 or 1e-3),
                    "error: observation.0.value", f"{quantity} of {value:g}", "lies outside")
+
+
+def test_an_honest_noisy_reading_just_outside_the_range_is_accepted():
+    """A measurement error can carry a reading past its quantity's physical bound (K_gamma of a
+    symmetric set read as 0.99 +- 0.02, a wear depth of -0.05 +- 0.05 um): within 5 standard
+    deviations it is data, beyond them a slip."""
+    import tomllib
+
+    from taichi_wear.errors import SpecError
+    from taichi_wear.updating.observations import parse_observations
+
+    quantities = ["load_sharing_factor_sp", "wear_max_sun_m"] + [f"mesh_force_sp_p{n}_N_mean" for n in range(4)]  # 4 planets
+    for quantity, value, unit, std in (("load_sharing_factor_sp", 0.99, "1", 0.02), ("wear_max_sun_m", -0.05, "um", 0.05)):
+        obs = parse_observations(tomllib.loads(observation(quantity, value, unit, std)), quantities, 1e5)
+        assert obs.value_si[0] == pytest.approx(value * (1e-6 if unit == "um" else 1.0))
+    with pytest.raises(SpecError, match="more than 5 standard deviations"):
+        parse_observations(tomllib.loads(observation("load_sharing_factor_sp", 0.5, "1", 0.02)), quantities, 1e5)
 
 
 def test_the_range_of_every_observable_admits_what_the_model_computes(prior):
@@ -412,3 +430,30 @@ def test_a_per_sample_pin_input_warns_that_it_replaces_the_gear_sets(tmp_path):
 
     with pytest.warns(InputWarning):  # the library's own warning, for callers other than the CLI
         check_campaign(parse_spec(tomllib.loads(text)))
+
+
+def test_a_refinement_of_the_convergence_study_out_of_range_is_refused_before_any_run(tmp_path):
+    """converge refines each setting of its base (x2, and x4 for the reference): the refined
+    settings are checked against their ranges before the first run, one line naming the
+    setting; at the defaults the reference (3201 flank points, 2048 steps) is in range."""
+    from taichi_wear.coupled.convergence import reference_settings, refinements
+    from taichi_wear.coupled.settings import WearSettings
+
+    ref = reference_settings(WearSettings())
+    assert ref.n_profile == 3201 and ref.steps_per_period == 2048
+    assert len(refinements(WearSettings())) == 6
+    line = one_line(runner.invoke(app, ["converge", "--steps", "8192", "--json"]))
+    assert "steps_per_period = 16384" in line and "refinement" in line, line
+
+
+def test_a_derived_k_free_horizon_out_of_range_is_refused_before_anything_is_written(tmp_path):
+    """The k-free horizon a campaign derives (cycle limit x the largest wear coefficient it
+    draws) is checked when the campaign opens: one line naming life.cycle_limit, exit 2, no
+    result set."""
+    spec = tmp_path / "far.toml"
+    spec.write_text('name = "far"\nsamples = 4\nseed = 1\n[inputs.wear_coefficient_m2_per_N]\n'
+                    'distribution = "uniform"\nlow = 1e-13\nhigh = 1e-12\n[life]\nwear_limit_m = 8e-6\n'
+                    'cycle_limit = 1e11\n')
+    line = one_line(runner.invoke(app, ["campaign", str(spec), "--out", str(tmp_path / "out")]))
+    assert "life.cycle_limit" in line and "k-free horizon" in line, line
+    assert not (tmp_path / "out" / "far").exists()

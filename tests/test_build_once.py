@@ -288,9 +288,19 @@ def test_the_unworn_tables_are_computed_once_per_stage():
     """The RK4 stability check, a dynamics problem and the stiffness report read the stage's one
     table of the unworn set; a batch of them repeats it, bit for bit what the stiffness kernel
     gives for the batch (each sample's table depends on its own deviation alone)."""
-    from taichi_wear.dynamics.simulate import mesh_tables, unworn_tables
+    import taichi_wear.dynamics.simulate as sim
+    from taichi_wear.dynamics.simulate import DynamicsProblem, min_stable_steps, mesh_tables, unworn_tables
 
     stage = Stage.build(load_gearset("chen2023"))
+    calls = []
+    real = sim.mesh_tables
+    sim.mesh_tables = lambda *a, **kw: calls.append(1) or real(*a, **kw)
+    try:  # the stability check and a dynamics problem of the unworn set: one table computed
+        min_stable_steps(stage)
+        DynamicsProblem(stage)
+    finally:
+        sim.mesh_tables = real
+    assert len(calls) == 1
     assert unworn_tables(stage) is unworn_tables(stage)
     batch = mesh_tables(stage, batch=3)
     again = unworn_tables(stage, 3)

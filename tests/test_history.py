@@ -53,13 +53,18 @@ def test_a_milestone_is_what_update_predicts_at_its_cycles(pins):
         assert np.isfinite(pred).all()  # every sample lives past both milestones at this wear limit
         for j, q in enumerate(quantities):
             np.testing.assert_allclose(samples[f"{q}_at_{tag}"].to_numpy(), pred[:, j], rtol=RTOL, atol=0, err_msg=q)
-    # the k-integrated likelihood reads in lambda = k N: the same numbers
+    # the k-integrated likelihood reads in lambda = k N: its prediction on a grid of the sample's
+    # own k alone (the posterior of k a point mass there) is the milestone
+    from taichi_wear.updating.kintegral import KGrid, marginal_likelihood
+
     k = samples["wear_coefficient_m2_per_N"].to_numpy()
-    for i, h in stage_histories(stages, ids, quantities, axes=(CYCLES, K_CYCLES)):
-        for q in quantities:
-            np.testing.assert_allclose(h.at(q, k[i] * np.array(MILESTONES), K_CYCLES),
-                                       samples[[f"{q}_at_{int(m)}" for m in MILESTONES]].iloc[i].to_numpy(float),
-                                       rtol=RTOL, atol=0, err_msg=q)
+    m = MILESTONES[-1]
+    obs = Observations(cycles=np.full(len(quantities), m), quantity=tuple(quantities),
+                       value_si=np.zeros(len(quantities)), std_si=np.ones(len(quantities)), alive_at_cycles=0.0)
+    for i in range(len(samples)):
+        got = marginal_likelihood(stages, samples.iloc[[i]], obs, KGrid(np.array([k[i]]), np.array([1.0]))).predicted[0]
+        want = samples[[f"{q}_at_{int(m)}" for q in quantities]].iloc[i].to_numpy(float)
+        np.testing.assert_allclose(got, want, rtol=RTOL, atol=0)
 
 
 def test_the_reading_rule_interpolates_between_stage_starts_and_ends_at_the_last():

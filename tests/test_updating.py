@@ -493,3 +493,10 @@ def test_twin_study_runs_from_the_cli(tmp_path):
     assert res["truths"] == 1 and set(res["scenarios"]) == {"wear", "vibration"}
     for s in res["scenarios"].values():
         assert s["n"] == 1 and s["coverage"] in (0.0, 1.0)
+
+
+def test_twin_refuses_more_effective_samples_than_particles_before_any_work(tmp_path):
+    r = runner.invoke(app, ["twin", "--out", str(tmp_path / "twin"), "--particles", "16", "--min-ess", "20"])
+    lines = [ln for ln in r.output.splitlines() if ln.strip()]
+    assert r.exit_code == 2 and len(lines) == 1 and "--min-ess" in lines[0], r.output
+    assert not (tmp_path / "twin").exists()

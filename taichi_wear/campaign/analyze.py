@@ -193,7 +193,7 @@ def analyze(directory, plots: bool = True) -> dict:
     from .design import independent_draws
     from .spec import parse_spec
 
-    parsed = parse_spec(spec)  # the schema only: no gear set, no Taichi
+    parsed = parse_spec(spec, stored=True)  # the schema only: no gear set, no Taichi
     ok = independent_draws(ok, parsed)
     res = lifelib.life_analysis(ok["life_cycles"], ok["censored"], design=ok, inputs=inputs)
     res["samples_used"] = int(len(ok))

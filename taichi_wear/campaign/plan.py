@@ -118,7 +118,25 @@ def check_campaign(spec: CampaignSpec):
     slowest = min(b.speed_rpm for b in spec.duty.bin) if spec.duty is not None else None
     check_stable_steps(stage, spec.simulation.steps_per_period, "simulation.steps_per_period", speed_rpm=slowest)
     check_drawn_values(spec)
+    _check_run_settings(spec)
     return stage
+
+
+def _check_run_settings(spec: CampaignSpec) -> None:
+    """The settings the shards will run with lie in their ranges, the derived k-free horizon
+    (cycle limit x the largest wear coefficient drawn) included."""
+    from pydantic import ValidationError
+
+    from ..config import translate
+
+    try:
+        run_settings(spec)
+    except ValidationError as exc:
+        e = translate(exc, root="life")
+        if e.key == "k_free_horizon_m2_per_N" and spec.life.k_free_horizon_m2_per_N is None:
+            raise SpecError("life.cycle_limit", spec.life.cycle_limit, "times the largest wear coefficient the "
+                            f"spec draws gives a k-free horizon of {e.value!r} m^2/N x rev: {e.reason}") from None
+        raise SpecError(f"life.{e.key}", e.value, e.reason) from None
 
 
 def fitted_inputs(spec: CampaignSpec) -> dict:

@@ -250,7 +250,7 @@ def write_manifest(rs: ResultSet, res: dict, spec_text: str, arch: str, shard_in
     """Combine the shard sample files into samples.parquet, then write the manifest."""
     from ..io import atomic_path, write_parquet
 
-    spec = parse_spec(res)
+    spec = parse_spec(res, stored=True)
     n = len(shard_members(spec))
     parts = [pd.read_parquet(rs.shard_file(i)) for i in range(n)]
     samples = pd.concat(parts, ignore_index=True).sort_values("sample_id", kind="stable").reset_index(drop=True)

@@ -32,7 +32,7 @@ def run_shard(resolved_spec: dict, shard: int, arch: str = "cpu", progress=None,
     from ..stage import SampleInputs
     from .sharing import milestone_columns
 
-    spec = parse_spec(resolved_spec)
+    spec = parse_spec(resolved_spec, stored=True)
     stage = stage_of(spec) if stage is None else stage
     full = build_design(spec)
     history = history_heads(spec, full)

@@ -10,7 +10,7 @@ no cycle limit (those are cycle counts, lambda = k N differs with k); it stops a
 at the k-free end max(k N_limit, Lambda_max).  Two design rows with the same inputs but k and
 the same k-free end therefore have the same history, bit for bit, and a campaign integrates it
 once (:func:`history_of`).  Each row then reads its own answers from it with its own k
-(:func:`expand`): cycles = lambda / k, the very operation by which the loop turns lambda into
+(:func:`taichi_wear.campaign.shard.run_shard`): cycles = lambda / k, the very operation by which the loop turns lambda into
 cycles, so a row's numbers are those it would get if it were integrated alone (tested).
 
 A Saltelli design over k and d - 1 other inputs repeats every row's other inputs once in an
@@ -25,7 +25,7 @@ milestone by the one reading rule of :mod:`taichi_wear.coupled.history` -- the r
 ``taichi-wear update`` predicts an observation -- so a milestone column at N and an observation
 of the same quantity at N are the same number (tested).
 
-Layer: between the campaign's design (:mod:`.design`) and its shards (:mod:`.run`); no I/O.
+Layer: between the campaign's design (:mod:`.design`) and its shards (:mod:`.shard`); no I/O.
 """
 
 from __future__ import annotations

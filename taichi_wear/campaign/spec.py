@@ -211,9 +211,9 @@ RENAMED = (("execution", "batch_size", "histories_per_shard",
             "it counts coupled histories per shard, not samples, since samples that differ in k alone share one"),)
 
 
-def _renamed_keys(data: dict) -> dict:
-    """``data`` with every old key of :data:`RENAMED` under its new name (a one-line
-    :class:`~taichi_wear.errors.InputWarning` each); both names given is refused."""
+def _renamed_keys(data: dict, warn: bool = True) -> dict:
+    """``data`` with every old key of :data:`RENAMED` under its new name (with ``warn`` a
+    one-line :class:`~taichi_wear.errors.InputWarning` each); both names given is refused."""
     import warnings
 
     from ..errors import InputWarning
@@ -223,18 +223,19 @@ def _renamed_keys(data: dict) -> dict:
         if isinstance(sec, dict) and old in sec:
             if new in sec:
                 raise SpecError(f"{section}.{old}", sec[old], f"given with {section}.{new}, its new name: give one")
-            warnings.warn(f"{section}.{old} is now {section}.{new} ({why}); read as {section}.{new} = {sec[old]!r}",
-                          InputWarning, stacklevel=3)
+            if warn:
+                warnings.warn(f"{section}.{old} is now {section}.{new} ({why}); read as {section}.{new} = "
+                              f"{sec[old]!r}", InputWarning, stacklevel=3)
             data = {**data, section: {(new if k == old else k): v for k, v in sec.items()}}
     return data
 
 
-def parse_spec(data: dict) -> CampaignSpec:
+def parse_spec(data: dict, stored: bool = False) -> CampaignSpec:
     """Validate a mapping into a spec: keys, types, choices and the physical range of every
     value given (the schema; cheap, pure, no Taichi).  What needs the gear set and its physics
     (the stage build, the planets a pin input names, RK4 stability, the values a distribution
     draws) is checked once, when a campaign opens (:func:`taichi_wear.campaign.plan.check_campaign`)."""
-    data = _renamed_keys(data)
+    data = _renamed_keys(data, warn=not stored)  # a stored spec (a result set's record): renamed silently
     if isinstance(data.get("name"), str) and not NAME_RE.match(data["name"]):
         raise SpecError("name", data["name"], "letters, digits, '_', '.', '-' only, not starting with '.' "
                         "(the result set is written to OUT/<name>/)")

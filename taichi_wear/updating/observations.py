@@ -43,6 +43,10 @@ UNITS = {
     "1": {"1": 1.0, "%": 1e-2},
 }
 NOT_OBSERVABLE = {"sample_id", "sample", "stage", "duty_bin", "cycles", "k_cycles_m2_per_N"}
+# a reading may lie outside its quantity's physical range by its measurement error (a K_gamma of
+# 0.99 +- 0.02 measured on a symmetric set is honest): up to this many standard deviations
+# (a Gaussian error exceeds 5 sigma with probability 6e-7)
+NOISE_SIGMAS = 5.0
 MAX_OBSERVATIONS = 10_000  # one update; a denser monitoring record carries no more information: thin it
 MAX_PLANETS = 8  # gearset._Common.n_planets: the bound of K_gamma where the prior's rows do not say
 
@@ -209,10 +213,12 @@ def parse_observations(data: dict, quantities, cycle_limit: float, n_bins: int =
         scale = UNITS[unit][o.unit]
         rng = observable_range(o.quantity, n_planets)
         si = "" if unit == "1" else f" {unit}"
-        if not rng.ok(o.value * scale):
+        sd = o.std * scale if o.std is not None else o.relative_std * abs(o.value) * scale
+        outside = max(rng.low - o.value * scale, o.value * scale - rng.high, 0.0)  # how far the reading lies out
+        if not rng.ok(o.value * scale) and not (0 < outside <= NOISE_SIGMAS * sd):
             given = f"{o.value:g}" + ("" if o.unit == "1" else f" {o.unit}")
-            raise SpecError(f"{key}.value", o.value, f"{o.quantity} of {given} lies outside {rng.describe()}{si}: "
-                            f"{rng.reason}")
+            raise SpecError(f"{key}.value", o.value, f"{o.quantity} of {given} lies outside {rng.describe()}{si} by "
+                            f"more than {NOISE_SIGMAS:g} standard deviations of its error: {rng.reason}")
         width = rng.high - rng.low
         if o.std is not None and not o.std * scale <= width:
             raise SpecError(f"{key}.std", o.std, f"a measurement error above {width:g}{si}, the width of the physical "
@@ -248,8 +254,8 @@ def load_observations(path, quantities, cycle_limit: float, n_bins: int = 1) -> 
 def synthesize(stages, quantities, cycles, seed: int, std: float | None = None,
                relative_std: float | None = None, description: str = "", duty_bin: int = 0) -> str:
     """The TOML text of an observation file taken from one simulated history (a twin
-    experiment): each quantity interpolated at each cycle count (linear in cycles between
-    stage starts, as :func:`taichi_wear.updating.likelihood.predict` reads them) plus
+    experiment): each quantity at each cycle count by the one reading rule
+    (:meth:`taichi_wear.coupled.history.StageHistory.at`, as ``update`` predicts it) plus
     Gaussian noise of the given absolute (SI) or relative standard deviation (relative to
     the true value; the file states the absolute one the noise was drawn with)."""
     if (std is None) == (relative_std is None):
@@ -259,15 +265,18 @@ def synthesize(stages, quantities, cycles, seed: int, std: float | None = None,
     s = (stages[stages["duty_bin"] == duty_bin] if has_bins else stages).sort_values("cycles")
     if s.empty:
         raise SpecError("duty_bin", duty_bin, "no stage rows of this duty bin")
+    from ..coupled.history import CYCLES, StageHistory
+
     records = []
     for q in quantities:
         if q not in s or q in NOT_OBSERVABLE:
             raise SpecError("quantity", q, "not a column of the stage rows (docs/outputs.md)")
+        history = StageHistory({CYCLES: s["cycles"].to_numpy(dtype=float)}, {q: s[q].to_numpy(dtype=float)})
         for c in cycles:
-            if c > s["cycles"].max() * (1 + 1e-12):
+            true = float(history.at(q, c))
+            if np.isnan(true):
                 raise SpecError("at", c, f"beyond the simulated history (its last stage starts at "
                                 f"{s['cycles'].max():g} cycles)")
-            true = float(np.interp(c, s["cycles"], s[q]))
             sd = std if std is not None else relative_std * abs(true)
             if not sd > 0:
                 raise SpecError("relative_std", relative_std, f"{q} is 0 at {c:g} cycles: give an absolute std")

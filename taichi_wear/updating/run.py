@@ -333,7 +333,7 @@ def _open_update(prior_dir: Path, obs_path, out_root, name, settings: SMCSetting
         raise SpecError("directory", str(prior_dir), "a posterior result set; update the campaign it came from")
     if stages is None:
         raise SpecError("directory", str(prior_dir), "has no stages/: the campaign needs [outputs] stages = true")
-    spec = parse_spec(manifest["spec_resolved"])
+    spec = parse_spec(manifest["spec_resolved"], stored=True)
     n_bins = spec.duty.cycle().n_bins if spec.duty is not None else 1
     obs, obs_text = load_observations(obs_path, stages.columns, spec.life.cycle_limit, n_bins)
     if resume and overwrite:

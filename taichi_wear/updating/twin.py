@@ -87,6 +87,11 @@ def run(out: Path, truths: int = 32, prior_samples: int = 1024, particles: int =
     tsamples, tstages, _ = load_result_set(truth_dir)
     alive = (tsamples["life_cycles"] > max(OBSERVED_AT)) | tsamples["censored"]
     chosen = tsamples[alive & (tsamples["status"] == "ok")].head(truths)
+    if chosen.empty:
+        from ..errors import SpecError
+
+        raise SpecError("--truths", truths, f"none of the {len(tsamples)} truths drawn is alive at the last inspection "
+                        f"({max(OBSERVED_AT):g} cycles): ask for more")
     log(f"{len(chosen)} truths alive at {max(OBSERVED_AT):g} cycles ({int((~alive).sum())} of the first "
         f"{len(tsamples)} failed before)")
     settings = SMCSettings(min_ess=min_ess, particles=particles, seed=seed)
