@@ -18,7 +18,7 @@ from typer.testing import CliRunner
 from taichi_wear.cli import app
 
 from .test_campaign import SALTELLI, SMALL
-from .test_updating import OBS, PRIOR
+from .test_updating import OBS, PRIOR, small_prior
 
 runner = CliRunner()
 
@@ -86,12 +86,7 @@ def test_a_list_override_of_the_wrong_length_says_the_length(tmp_path):
 @pytest.fixture(scope="module")
 def prior(tmp_path_factory):
     """The small prior campaign of tests/test_updating.py (8 samples, lognormal k), no update."""
-    root = tmp_path_factory.mktemp("bad")
-    spec = root / "prior.toml"
-    spec.write_text(PRIOR)
-    r = runner.invoke(app, ["campaign", str(spec), "--out", str(root / "results")])
-    assert r.exit_code == 0, r.output
-    return root / "results" / "prior"
+    return small_prior(tmp_path_factory.mktemp("bad"))
 
 
 def observation(quantity: str, value: float, unit: str, std: float, cycles: float = 1e4, extra: str = "") -> str:

@@ -216,14 +216,19 @@ def test_units_come_from_the_column_names():
 
 # --- with the engine --------------------------------------------------------------------
 
-@pytest.fixture(scope="module")
-def prior_run(tmp_path_factory):
-    root = tmp_path_factory.mktemp("upd")
+def small_prior(root):
+    """The prior campaign :data:`PRIOR` run into ``root/out/prior`` (its directory)."""
     spec = root / "prior.toml"
     spec.write_text(PRIOR)
     r = runner.invoke(app, ["campaign", str(spec), "--out", str(root / "out")])
     assert r.exit_code == 0, r.output
-    samples = pd.read_parquet(root / "out" / "prior" / "samples.parquet")
+    return root / "out" / "prior"
+
+
+@pytest.fixture(scope="module")
+def prior_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp("upd")
+    samples = pd.read_parquet(small_prior(root) / "samples.parquet")
     truth = samples["wear_max_sun_m_at_10000"].dropna().median() * 1e6
     obs = root / "obs.toml"
     obs.write_text(OBS.format(value=float(truth)))
