@@ -470,7 +470,8 @@ def simulate(
     from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
     from .coupled.duty import load_duty
-    from .coupled.loop import profiles_frame, run_coupled, stages_frame
+    from .coupled.history import profiles_frame, stages_frame
+    from .coupled.loop import run_coupled
     from .dynamics.simulate import check_stable_steps
     from .io import write_json, write_parquet
     from .stage import SampleInputs

@@ -269,7 +269,8 @@ def test_fit_distribution_reproduces_the_default_campaign():
 def test_diverging_sample_is_flagged_and_the_others_go_on():
     from taichi_wear.stage import SampleInputs
     from taichi_wear.gearset import load_gearset
-    from taichi_wear.coupled.loop import WearSettings, run_coupled
+    from taichi_wear.coupled.loop import run_coupled
+    from taichi_wear.coupled.settings import WearSettings
 
     gs = load_gearset("chen2023")
     fast = WearSettings(cycle_limit=2e4, steps_per_period=128, first_settle_periods=10, settle_periods=2,

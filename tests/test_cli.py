@@ -163,7 +163,7 @@ def test_reproduce_refuses_an_unstable_time_step(tmp_path):
 def test_reproduce_defaults_are_the_study():
     """The resolution options are hidden and default to the study's settings: the report
     without them is the reproduction, and says nothing of a quick check."""
-    from taichi_wear.coupled.loop import WearSettings
+    from taichi_wear.coupled.settings import WearSettings
     from taichi_wear.coupled.reproduce import MILESTONES, default_settings
 
     assert default_settings() == WearSettings(cycle_limit=8e4, milestones=MILESTONES)

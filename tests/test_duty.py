@@ -13,7 +13,9 @@ from typer.testing import CliRunner
 from taichi_wear.stage import Stage
 from taichi_wear.cli import app
 from taichi_wear.coupled.duty import DutyCycle, DutyTable
-from taichi_wear.coupled.loop import WearSettings, run_coupled, stages_frame
+from taichi_wear.coupled.history import stages_frame
+from taichi_wear.coupled.loop import run_coupled
+from taichi_wear.coupled.settings import WearSettings
 from taichi_wear.stage import SampleInputs
 
 from .test_campaign import SMALL

@@ -8,7 +8,9 @@ import pandas as pd
 import pytest
 
 from taichi_wear.coupled.duty import DutyCycle
-from taichi_wear.coupled.loop import WearSettings, run_coupled, stages_frame
+from taichi_wear.coupled.history import stages_frame
+from taichi_wear.coupled.loop import run_coupled
+from taichi_wear.coupled.settings import WearSettings
 from taichi_wear.gearset import load_gearset
 from taichi_wear.stage import SampleInputs, Stage
 

@@ -12,7 +12,9 @@ import math
 import numpy as np
 import pytest
 
-from taichi_wear.coupled.loop import WearSettings, run_coupled, stages_frame
+from taichi_wear.coupled.history import stages_frame
+from taichi_wear.coupled.loop import run_coupled
+from taichi_wear.coupled.settings import WearSettings
 from taichi_wear.coupled.planet_sharing import planets_overrides, static_load_factor
 from taichi_wear.dynamics.simulate import DynamicsProblem, mesh_tables
 from taichi_wear.gearset import load_gearset

@@ -116,7 +116,8 @@ def test_a_positive_sun_shift_lengthens_the_sun_wear_life(chen):
     x_1 > 0), so the sun wears slower; a negative shift does the opposite.  Measured at 81
     points, 256 steps: 13 666 -> 23 191 (x_s = 0.3, x_p = 0.1) and 11 502 (x_s = -0.2,
     x_p = 0.2) revolutions to 3 um."""
-    from taichi_wear.coupled.loop import WearSettings, run_coupled
+    from taichi_wear.coupled.loop import run_coupled
+    from taichi_wear.coupled.settings import WearSettings
 
     st = WearSettings(cycle_limit=6e4, wear_limit_m=3e-6, n_profile=41, steps_per_period=256, first_settle_periods=6)
     life = {}

@@ -9,7 +9,9 @@ from typer.testing import CliRunner
 
 from taichi_wear.stage import Stage
 from taichi_wear.cli import app
-from taichi_wear.coupled.loop import WearSettings, profiles_frame, run_coupled, stages_frame
+from taichi_wear.coupled.history import profiles_frame, stages_frame
+from taichi_wear.coupled.loop import run_coupled
+from taichi_wear.coupled.settings import WearSettings
 from taichi_wear.stage import SampleInputs
 from taichi_wear.errors import SpecError
 from taichi_wear.gearset import load_gearset

@@ -12,7 +12,9 @@ from taichi_wear.gearset import load_gearset
 from taichi_wear.layouts import ContactSample, PairContact, WearIntegral
 from taichi_wear.deviation import flank_grid
 from taichi_wear.wear import archard
-from taichi_wear.coupled.loop import WearSettings, run_coupled, stages_frame
+from taichi_wear.coupled.history import stages_frame
+from taichi_wear.coupled.loop import run_coupled
+from taichi_wear.coupled.settings import WearSettings
 from taichi_wear.wear.archard import wear_per_pass
 from taichi_wear.wear.archard import hertz_constants
 from taichi_wear.wear.kernels import integrals_from_history, pair_integrals

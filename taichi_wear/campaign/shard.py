@@ -28,7 +28,8 @@ def run_shard(resolved_spec: dict, shard: int, arch: str = "cpu", progress=None,
     The shard integrates its coupled histories once each, in k-free time, and every one of its
     samples reads its answers from its history with its own wear coefficient
     (:mod:`taichi_wear.campaign.sharing`)."""
-    from ..coupled.loop import profiles_frame, run_coupled, stages_frame
+    from ..coupled.history import profiles_frame, stages_frame
+    from ..coupled.loop import run_coupled
     from ..stage import SampleInputs
     from .sharing import milestone_columns
 

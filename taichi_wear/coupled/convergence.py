@@ -18,7 +18,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from .loop import WearSettings, run_coupled, stages_frame
+from .history import stages_frame
+from .loop import run_coupled
+from .settings import WearSettings
 
 STUDY_FRICTION = (0.05, 0.10, 0.15, 0.20, 0.30)
 STUDY_WEAR_COEFFICIENT_M2_PER_N = 2e-15  # any value: life x k is the same (section 12)

@@ -18,7 +18,8 @@ def time_coupled(batch: int = COUPLED_BATCH, precision: str = "f64", arch: str =
     warm-up (kernel compilation left out)."""
     from dataclasses import replace
 
-    from .loop import WearSettings, run_coupled
+    from .loop import run_coupled
+    from .settings import WearSettings
     from ..gearset import load_gearset
     from ..stage import SampleInputs, Stage
     from ..wear.archard import TABLE3_WEAR_COEFFICIENT_M2_PER_N as T3

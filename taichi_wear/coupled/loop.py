@@ -25,8 +25,8 @@ from ..layouts import RowAxis
 from ..stage import SampleInputs, Stage
 from ..stiffness.load_sharing import solve_deflection
 from ..wear.archard import wear_per_pass
-from .history import WearHistory, profiles_frame, stages_frame  # noqa: F401  (the loop's record)
-from .settings import COUPLED_STEPS_PER_PERIOD, WearSettings  # noqa: F401  (the loop's settings)
+from .history import WearHistory
+from .settings import WearSettings
 
 
 def stage_rate(rate, prev_rate, dN, dN_prev):

@@ -14,7 +14,9 @@ import numpy as np
 
 from ..gearset import load_gearset
 from ..stage import SampleInputs, Stage
-from .loop import WearSettings, run_coupled, stages_frame
+from .history import stages_frame
+from .loop import run_coupled
+from .settings import WearSettings
 
 # planet 0 is 20 um behind its position (against the carrier's turn), so it takes more load: a
 # pin-hole position error at the middle of the 5-50 um range of carrier tolerances

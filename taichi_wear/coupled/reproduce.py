@@ -10,7 +10,9 @@ import numpy as np
 from ..gearset import load_gearset
 from ..stage import SampleInputs, Stage
 from ..wear.archard import wear_per_pass
-from .loop import WearSettings, run_coupled, stages_frame
+from .history import stages_frame
+from .loop import run_coupled
+from .settings import WearSettings
 from .planet_sharing import PIN_ERROR_M
 
 MILESTONES = (1e4, 3e4, 5e4)
@@ -220,7 +222,7 @@ def write_report(study: dict, directory) -> None:
     from pathlib import Path
 
     from ..io import atomic_path
-    from .loop import profiles_frame
+    from .history import profiles_frame
     from .report import save_run_figures
 
     directory = Path(directory)
