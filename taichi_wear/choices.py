@@ -1,7 +1,7 @@
 """Every choice list of the program, declared once: the spec schema (``Literal[...]``), the
 library's checks and the command line's options (enums) are all built from these."""
 
-WEAR_MODELS = ("improved", "classic", "integral")  # wear.archard.wear_per_pass: paper Eq. 17 / peak pressure / int p v dt
+WEAR_MODELS = ("improved", "classic", "integral")  # wear.laws.WEAR_LAWS: paper Eq. 17 / peak pressure / int p v dt
 STAGE_UPDATES = ("ab2", "euler")                  # coupled.loop.stage_rate: wear across a stage
 PRECISIONS = ("f64", "f32")                       # floating-point type of the dynamics kernel
 ARCHES = ("cpu", "cuda", "vulkan")                # Taichi backends (backend.init)

@@ -209,3 +209,38 @@ def test_milestones_read_the_history_within_the_stage_error():
     # past the end of life: NaN
     late = milestone_columns(rows, np.arange(2), (1e9,))
     assert np.isnan(late["wear_max_sun_m_at_1000000000"]).all()
+
+
+def test_a_wear_law_not_linear_in_k_gets_its_samples_k_and_shares_no_history(monkeypatch):
+    """A wear law declares whether it is linear in k (wear/laws.py), and the loop, the history
+    sharing and the k-integration consult the flag.  Here the improved law times k / k0 (depth
+    ~ k^2) declares itself not linear: the loop hands it each sample's k, so doubling k doubles
+    the rate in lambda = k N and quarters the life in cycles (a factor 2 is exact in binary:
+    to rounding), where the linear law halves it; rows that differ in k alone no longer share a
+    history; and k is no longer integrable."""
+    from dataclasses import replace as dc_replace
+
+    import pandas as pd
+
+    from taichi_wear.campaign import kscale
+    from taichi_wear.campaign.sharing import history_of
+    from taichi_wear.wear.laws import WEAR_LAWS
+
+    k0 = 1.5e-15
+    stage = Stage.build(load_gearset("chen2023"))
+    inputs = SampleInputs.from_gearset(stage.gearset, 2, wear_coefficient_m2_per_N=np.array([k0, 2 * k0]),
+                                       friction_coefficient=0.15)
+    linear = run_coupled(stage, inputs, FAST).life_cycles
+    assert linear[1] == pytest.approx(linear[0] / 2, rel=RTOL)
+    base = WEAR_LAWS["improved"]
+    quadratic = dc_replace(base, per_pass=lambda W, passes, k=None: base.per_pass(W, passes) * (k / k0),
+                           linear_in_k=False)
+    monkeypatch.setitem(WEAR_LAWS, "improved", quadratic)
+    life = run_coupled(stage, inputs, FAST).life_cycles
+    assert life[0] == pytest.approx(linear[0], rel=RTOL)  # k = k0: the same law
+    assert life[1] == pytest.approx(life[0] / 4, rel=RTOL)
+    design = pd.DataFrame({"wear_coefficient_m2_per_N": [k0, 2 * k0], "friction_coefficient": [0.15, 0.15]})
+    cols = list(design.columns)
+    np.testing.assert_array_equal(history_of(design, cols, 8e4, 1.0, linear_in_k=True), [0, 0])
+    np.testing.assert_array_equal(history_of(design, cols, 8e4, 1.0, linear_in_k=False), [0, 1])
+    assert "improved" not in kscale.linear_in_k_wear_models()

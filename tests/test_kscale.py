@@ -258,7 +258,7 @@ def _spec(k=None, wear_model="improved", samples=4):
 
 
 def test_applicable_says_why(monkeypatch):
-    assert set(WEAR_MODELS) <= K.LINEAR_IN_K_WEAR_MODELS   # every wear model of today is linear in k
+    assert set(WEAR_MODELS) <= K.linear_in_k_wear_models()   # every wear model of today is linear in k
     for d in ({"distribution": "fixed", "value": 1.8e-15}, {"distribution": "empirical", "values": TABLE3},
               {"distribution": "lognormal", "median": 1.7e-15, "sigma": 0.2},
               {"distribution": "normal", "mean": 1.8e-15, "std": 2e-16},
@@ -272,7 +272,12 @@ def test_applicable_says_why(monkeypatch):
     assert not ok and "grid" in why
     ok, why = K.applicable(parse_spec(_spec({"distribution": "listed", "values": [1e-15, 2e-15, 1.5e-15, 1.2e-15]})))
     assert not ok and "listed" in why
-    monkeypatch.setattr(K, "LINEAR_IN_K_WEAR_MODELS", frozenset({"improved"}))  # as if classic had a threshold
+    from dataclasses import replace
+
+    from taichi_wear.wear.laws import WEAR_LAWS
+
+    # as if classic had a threshold: its law says it is not linear in k
+    monkeypatch.setitem(WEAR_LAWS, "classic", replace(WEAR_LAWS["classic"], linear_in_k=False))
     ok, why = K.applicable(parse_spec(_spec({"distribution": "lognormal", "median": 1.7e-15, "sigma": 0.2},
                                             wear_model="classic")))
     assert not ok and "'classic' is not linear in k" in why

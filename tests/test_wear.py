@@ -15,7 +15,7 @@ from taichi_wear.wear import archard
 from taichi_wear.coupled.history import stages_frame
 from taichi_wear.coupled.loop import run_coupled
 from taichi_wear.coupled.settings import WearSettings
-from taichi_wear.wear.archard import wear_per_pass
+from taichi_wear.wear.laws import wear_law
 from taichi_wear.wear.archard import hertz_constants
 from taichi_wear.wear.kernels import integrals_from_history, pair_integrals
 from taichi_wear.wear.reference import RP_FLANKS, SP_FLANKS, pair_contact_integrals
@@ -77,9 +77,9 @@ def test_constant_load_pass_is_analytic(geo):
     v_roll = c["V"] * c["roll"] / c["r_b"]
     s = archard.sliding_distance_m(c["a"], v_roll, v_roll - c["v_sl"])
     expected = archard.archard_depth_m(k, math.pi / 4 * c["p0"], s, engagements)
-    improved = k * engagements * wear_per_pass(wacc, 1.0, "improved")[0, 0]
-    integral = k * engagements * wear_per_pass(wacc, 1.0, "integral")[0, 0]
-    classic = k * engagements * wear_per_pass(wacc, 1.0, "classic")[0, 0]
+    improved = k * engagements * wear_law("improved").per_pass(wacc, 1.0)[0, 0]
+    integral = k * engagements * wear_law("integral").per_pass(wacc, 1.0)[0, 0]
+    classic = k * engagements * wear_law("classic").per_pass(wacc, 1.0)[0, 0]
     # the kernel integrates each step exactly for a linearly moving centre: 1e-9
     assert np.allclose(wacc[0, 0, :, WearIntegral.PASSES], 1.0, rtol=1e-9)  # exactly one pass everywhere
     assert np.allclose(improved, expected, rtol=1e-9)

@@ -175,8 +175,10 @@ def history_count(samples: pd.DataFrame, spec: dict, manifest: dict) -> int | No
     if "k_free_horizon_m2_per_N" not in manifest:
         return None
     inputs = [c for c in spec["inputs"] if c in samples.columns]  # a fixed input is the same in every row
+    from ..wear.laws import linear_in_k
+
     heads = history_of(samples.reset_index(drop=True), inputs, spec["life"]["cycle_limit"],
-                       manifest["k_free_horizon_m2_per_N"])
+                       manifest["k_free_horizon_m2_per_N"], linear_in_k(spec["simulation"]["wear_model"]))
     return int(len(np.unique(heads)))
 
 

@@ -58,16 +58,21 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy import optimize, special
 
-from ..wear.archard import LINEAR_IN_K
+from ..wear.laws import WEAR_LAWS
 from .design import frozen
 
 K_INPUT = "wear_coefficient_m2_per_N"
 # the spec distributions that make k a random variable independent of the other inputs
 K_DISTRIBUTIONS = frozenset({"fixed", "empirical", "lognormal", "normal", "truncated_normal", "uniform", "fit"})
-# wear models in which the depth increment is k times a k-free rate (wear.archard.wear_per_pass,
+# wear models in which the depth increment is k times a k-free rate (wear.laws.WearLaw.linear_in_k,
 # multiplied by the sample's k in coupled.loop); a model with a threshold or a k that depends on
 # the state (lubrication regime, temperature) does not belong here
-LINEAR_IN_K_WEAR_MODELS = frozenset(LINEAR_IN_K)  # wear.archard: every law here is k x a k-free integral
+
+
+def linear_in_k_wear_models() -> frozenset:
+    """The wear models linear in k, by each law's own flag (wear.laws.WEAR_LAWS), read when asked."""
+    return frozenset(n for n, law in WEAR_LAWS.items() if law.linear_in_k)
+
 
 B_FRACTIONS = {"B1": 0.01, "B10": 0.10, "B50": 0.50}
 CONFIDENCE = 0.90
@@ -542,7 +547,7 @@ def applicable(spec) -> tuple[bool, str]:
     condition that fails): k (``wear_coefficient_m2_per_N``) must be a sampled input with a
     distribution of its own (one of :data:`K_DISTRIBUTIONS`), not drawn with the other inputs
     in a grid or given per sample by a listed design; and the wear model must be linear in k
-    (:data:`LINEAR_IN_K_WEAR_MODELS`)."""
+    (:func:`linear_in_k_wear_models`)."""
     dist = spec.inputs.get(K_INPUT)
     if dist is None:
         return False, (f"k ({K_INPUT}) is not a sampled input: every sample has the gear set's k, so there is "
@@ -557,9 +562,10 @@ def applicable(spec) -> tuple[bool, str]:
     if kind not in K_DISTRIBUTIONS:
         return False, f"k ({K_INPUT}) has distribution {kind!r}, not one of {sorted(K_DISTRIBUTIONS)}"
     model = spec.simulation.wear_model
-    if model not in LINEAR_IN_K_WEAR_MODELS:
+    linear = linear_in_k_wear_models()
+    if model not in linear:
         return False, (f"the wear model {model!r} is not linear in k (linear: "
-                       f"{', '.join(sorted(LINEAR_IN_K_WEAR_MODELS))}): life is not Lambda / k")
+                       f"{', '.join(sorted(linear))}): life is not Lambda / k")
     return True, ""
 
 

@@ -30,12 +30,15 @@ def spec_hash(res: dict) -> str:
 
 
 def history_heads(spec: CampaignSpec, design: pd.DataFrame | None = None) -> np.ndarray:
-    """[samples] the design row whose coupled history each sample reads (:mod:`.sharing`: k is
-    an exact scale, so rows that differ in k alone share one)."""
+    """[samples] the design row whose coupled history each sample reads (:mod:`.sharing`: where
+    the wear law is linear in k, k is an exact scale, so rows that differ in k alone share one)."""
     from .sharing import history_of
 
     design = build_design(spec) if design is None else design
-    return history_of(design, list(spec.inputs), spec.life.cycle_limit, k_free_horizon(spec))
+    from ..wear.laws import linear_in_k
+
+    return history_of(design, list(spec.inputs), spec.life.cycle_limit, k_free_horizon(spec),
+                      linear_in_k(spec.simulation.wear_model))
 
 
 def shard_members(spec: CampaignSpec, history: np.ndarray | None = None) -> list[np.ndarray]:

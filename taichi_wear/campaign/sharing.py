@@ -41,11 +41,13 @@ MILESTONE_DYNAMICS = ("dte_sp_m_std", "dte_rp_m_std", "sun_velocity_x_m_per_s_st
 
 
 def history_of(design: pd.DataFrame, inputs: list[str], cycle_limit: float,
-               horizon_m2_per_N: float | None) -> np.ndarray:
+               horizon_m2_per_N: float | None, linear_in_k: bool = True) -> np.ndarray:
     """[n] for every design row, the first row whose coupled history it reads: the first row
     with the same value of every input but k and the same k-free end (:func:`k_free_end`);
     itself where there is none.  Without a k-free horizon the history ends at k x the cycle
-    limit, and only rows with equal k share one (repeated rows)."""
+    limit, and only rows with equal k share one (repeated rows); with a wear law that is not
+    linear in k (``linear_in_k`` False, :class:`taichi_wear.wear.laws.WearLaw`) k is an input
+    like the others, and only repeated rows share."""
     from ..coupled.loop import k_free_end  # the loop's own end, so that the key cannot drift from it
 
     n = len(design)
@@ -53,7 +55,7 @@ def history_of(design: pd.DataFrame, inputs: list[str], cycle_limit: float,
     if n == 0:
         return own
     k = design[K_INPUT].to_numpy(dtype=float) if K_INPUT in design.columns else np.ones(n)
-    key = {c: design[c].to_numpy(dtype=float) for c in inputs if c != K_INPUT}
+    key = {c: design[c].to_numpy(dtype=float) for c in inputs if c != K_INPUT or not linear_in_k}
     key["_end"] = k_free_end(k, cycle_limit, horizon_m2_per_N)
     group = pd.DataFrame(key).groupby(list(key), sort=False, dropna=False).ngroup().to_numpy()
     first = np.full(group.max() + 1, n)

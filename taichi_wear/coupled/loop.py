@@ -24,7 +24,7 @@ from ..geometry import FLANK_NAMES, N_FLANKS, PLANET_FLANKS, RING_FLANK, SUN_FLA
 from ..layouts import RowAxis
 from ..stage import SampleInputs, Stage
 from ..stiffness.load_sharing import solve_deflection
-from ..wear.archard import wear_per_pass
+from ..wear.laws import wear_law
 from .history import WearHistory
 from .settings import WearSettings
 
@@ -177,6 +177,7 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
     prev_rate, dL_prev = None, None  # the last stage's wear rate and length (stage_update = "ab2")
     # the wear integrals of planet 0 alone where they stand for all (DynamicsProblem.run, one_planet)
     one_planet = st.one_planet_integrals and P == 1 and stage_model_symmetric(stage)
+    law = wear_law(st.wear_model)  # its integrals, per-pass rule and k-linearity (wear/laws.py)
     passes = (1 if one_planet else gs.n_planets) * st.record_periods  # each flank point meets N planets per period
     own_passes = st.record_periods             # a planet's own flank point meets its sun and ring once
     # where each sample stops without an end of life [lam]: at the cycle limit, or with a k-free
@@ -229,7 +230,7 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
                 g.prob.q[reset] = g.prob.static_state()[reset]
                 g.prob.v[reset] = 0.0
             # m per unit lam (k x this is m per cycle) at the group's operating points (Eqs. 17, 19)
-            r = _wear_rate(g.res.extras["wear_integrals"], P, passes, own_passes, st.wear_model) \
+            r = _wear_rate(g.res.extras["wear_integrals"], P, passes, own_passes, law, g.rows(k)) \
                 * g.rows(n_rate)[:, None, :, None]
             if g.weights is None:
                 rate = r
@@ -313,20 +314,25 @@ def stage_model_symmetric(stage: Stage) -> bool:
     return build_model(stage).cyclically_symmetric
 
 
-def _wear_rate(integrals: np.ndarray, P: int, passes: float, own_passes: float, model: str) -> np.ndarray:
+def _wear_rate(integrals: np.ndarray, P: int, passes: float, own_passes: float, law, k: np.ndarray) -> np.ndarray:
     """Wear depth per engagement / k [Pa m] of every flank point, [B, P, 4, n_prof], from the
-    kernel's integrals [B P, 4, n_prof, WearIntegral] (``DynamicsProblem.run``): P = 1, every
-    flank over the ``passes`` of all planets; P = N, the sun's and the ring's likewise (row b N),
-    each planet's own flanks over its ``own_passes`` (row b N + n), the sun's and the ring's
-    copied to every planet's row."""
+    kernel's integrals [B P, 4, n_prof, WearIntegral] (``DynamicsProblem.run``) by the wear law
+    ``law`` (:class:`taichi_wear.wear.laws.WearLaw`) at each row's wear coefficient ``k`` [B]
+    (read only by a law not linear in k): P = 1, every flank over the ``passes`` of all planets;
+    P = N, the sun's and the ring's likewise (row b N), each planet's own flanks over its
+    ``own_passes`` (row b N + n), the sun's and the ring's copied to every planet's row."""
     W = RowAxis(P).split(integrals)
+
+    def per_pass(part, n_passes):  # k shaped to the law's output [B, ...]
+        return law.per_pass(part, n_passes, None if law.linear_in_k else k.reshape((-1,) + (1,) * (part.ndim - 2)))
+
     if P == 1:
-        return wear_per_pass(W, passes, model)
+        return per_pass(W, passes)
     out = np.empty(W.shape[:-1])
     own = list(PLANET_FLANKS)
-    out[:, :, own] = wear_per_pass(W[:, :, own], own_passes, model)
+    out[:, :, own] = per_pass(W[:, :, own], own_passes)
     for f in (SUN_FLANK, RING_FLANK):  # row b N holds what every planet did to them
-        out[:, :, f] = wear_per_pass(W[:, :1, f], passes, model)
+        out[:, :, f] = per_pass(W[:, :1, f], passes)
     return out
 
 

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..gearset import load_gearset
 from ..stage import SampleInputs, Stage
-from ..wear.archard import wear_per_pass
+from ..wear.laws import wear_law
 from .history import stages_frame
 from .loop import run_coupled
 from .settings import WearSettings
@@ -40,8 +40,8 @@ def improved_vs_integral(stage: Stage) -> dict:
     p.run(30, 1)
     res = p.run(8, 8, deviation_m=wear, wear_model=None)  # every integral: both laws read from one run
     W = res.extras["wear_integrals"]
-    imp = wear_per_pass(W, stage.n_planets * 8, "improved")[0]
-    itg = wear_per_pass(W, stage.n_planets * 8, "integral")[0]
+    imp = wear_law("improved").per_pass(W, stage.n_planets * 8)[0]
+    itg = wear_law("integral").per_pass(W, stage.n_planets * 8)[0]
     mask = itg > 0.01 * itg.max(-1, keepdims=True)
     d = np.abs(imp[mask] / itg[mask] - 1)
     return {"median": float(np.median(d)), "p95": float(np.percentile(d, 95))}

@@ -378,7 +378,7 @@ class DynamicsProblem:
         the planet flanks of planet n and row b N the sun's and the ring's, from every planet) (``wear.kernels.func_accumulate_flank``), each
         step boundary's contact over the interval from the midpoint before it to the midpoint
         after it (``kernels.hertz_zone_wear``); only those ``wear_model``
-        reads are added (``wear.archard.WEAR_INTEGRALS``), the others are zero (None: all);
+        reads are added (``wear.laws.WearLaw.integrals``), the others are zero (None: all);
         ``integrals`` (a boolean mask [B]) adds them for those samples only (the others' stay
         zero: a finished sample's last state needs its statistics, not its wear).
         ``one_planet``: the integrals of planet 0's two meshes alone, which stand for every
@@ -389,7 +389,7 @@ class DynamicsProblem:
         """
         from ..backend import cpu_threads
         from ..layouts import FlankGrid, HertzConst, PairContact, WearIntegral
-        from ..wear.archard import WEAR_INTEGRALS
+        from ..wear.laws import wear_law
         from .kernels import N_HARM, channel_names, integrator, n_channels
 
         m = self.model
@@ -434,7 +434,7 @@ class DynamicsProblem:
         scratch = np.zeros((B, 2 * 2 * N * slots * PairContact.size() if with_wear else 1), dt_)
         integrator(self.precision)(
             N=N, S=slots, excite=self.excite, wear=with_wear,
-            cols=(() if not with_wear else tuple(WearIntegral) if wear_model is None else WEAR_INTEGRALS[wear_model]),
+            cols=(() if not with_wear else tuple(WearIntegral) if wear_model is None else wear_law(wear_model).integrals),
             q_io=q, v_io=v, par=c(self.par),
             tab=c(PairTable.pack(stiffness=self.tables.per_mesh(self.tables.k_N_per_m, N),
                                  error=self.tables.per_mesh(self.tables.e_m, N))), exc=c(self.excitation_m),

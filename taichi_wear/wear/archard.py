@@ -6,14 +6,15 @@
 * Sliding distance of a surface point in one pass (Eq. 18): s_1 = 2 a |v1 - v2| / v1.
 * Archard (Eq. 17): depth = k p s [m], k the dimensional wear coefficient [m^2/N = 1/Pa].
 * Wear coefficient from a reciprocating test (Eq. 22): k = V / (2 W L Q t).
+
+The wear laws that turn the contact integrals into wear per pass: :mod:`taichi_wear.wear.laws`.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from ..choices import WEAR_MODELS
-from ..layouts import HertzConst, WearIntegral
+from ..layouts import HertzConst
 
 # Paper Table 3: wear coefficients [m^2/N] of the reciprocating tests (Sec. 3.1): 30 N at
 # 2, 3, 4, 5 Hz, then 3 Hz at 10, 30, 50, 70 N (3 Hz at 30 N appears in both series).
@@ -81,39 +82,3 @@ def engagements_per_sun_revolution(z_sun: int, z_planet: int, z_ring: int, n_pla
     i = 1 + z_ring / z_sun
     planet = z_sun / z_planet * (1 - 1 / i)
     return np.array([n_planets * (1 - 1 / i), planet, planet, n_planets / i])
-
-
-
-
-# wear laws linear in the wear coefficient: each is k times a k-free contact integral (wear_per_pass),
-# so k is an exact scale of the coupled history (docs/model.md section 12)
-LINEAR_IN_K = WEAR_MODELS
-
-
-# the contact integrals each wear law reads (wear_per_pass): the dynamics kernel adds only these
-WEAR_INTEGRALS = {"improved": (WearIntegral.P_DT, WearIntegral.DT, WearIntegral.SLIDE_DT),
-                  "classic": (WearIntegral.PASSES, WearIntegral.P0_PASSES, WearIntegral.SLIDE_DT),
-                  "integral": (WearIntegral.P_SLIDE_DT,)}
-
-
-def wear_per_pass(integrals: np.ndarray, passes: float, model: str) -> np.ndarray:
-    """Wear depth per engagement divided by k [Pa m], [B, 4, n_prof], from the exact Hertz-zone
-    integrals [..., WearIntegral] of the recorded periods (``wear.kernels.func_accumulate_flank``)
-    over ``passes`` engagements of every flank point:
-    improved: mean pressure over the pass x sliding distance (paper Eq. 17, Fig. 4);
-    classic: peak pressure x sliding distance; integral: int p |v_slide| dt per pass.
-    Under a constant load improved = integral (tested).
-    """
-    if model not in WEAR_MODELS:
-        raise ValueError(f"wear_model = {model!r}: must be one of {', '.join(WEAR_MODELS)}")
-    W = integrals
-    slide = W[..., WearIntegral.SLIDE_DT] / passes
-    if model == "integral":
-        return W[..., WearIntegral.P_SLIDE_DT] / passes
-    with np.errstate(divide="ignore", invalid="ignore"):
-        if model == "improved":
-            p = np.where(W[..., WearIntegral.DT] > 0, W[..., WearIntegral.P_DT] / W[..., WearIntegral.DT], 0.0)
-        else:
-            p = np.where(W[..., WearIntegral.PASSES] > 0,
-                         W[..., WearIntegral.P0_PASSES] / W[..., WearIntegral.PASSES], 0.0)
-    return p * slide

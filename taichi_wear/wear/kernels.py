@@ -7,7 +7,7 @@ load, sliding speed; :class:`~taichi_wear.layouts.PairContact`) to
 :func:`func_accumulate_pair`, which takes the worn radii of curvature, the Hertz line
 contact (Eq. 18) and adds the step's exact integrals to every flank point the contact
 covers (:class:`~taichi_wear.layouts.WearIntegral` columns).  The wear depth per engagement
-follows on the host (:func:`taichi_wear.wear.archard.wear_per_pass`).  Two small kernels run
+follows on the host (:class:`taichi_wear.wear.laws.WearLaw`).  Two small kernels run
 the same functions on a given history for the tests: :func:`integrals_from_history` (one
 flank, given Hertz contacts) and :func:`pair_integrals` (a loaded pair on worn profiles).
 
@@ -67,7 +67,7 @@ def func_accumulate_flank(wgrid: ti.template(), wacc: ti.template(), cols: ti.te
     One division per point: the rest are products with reciprocals
     (``wgrid`` [4, FlankGrid] holds 1 / spacing).  Only the integrals in ``cols`` (a tuple of
     :class:`~taichi_wear.layouts.WearIntegral` members, those the wear law reads:
-    ``wear.archard.WEAR_INTEGRALS``) are added."""
+    ``wear.laws.WearLaw.integrals``) are added."""
     n = wacc.shape[2]
     x0 = wgrid[flank, FlankGrid.ROLL0]
     inv_dx = wgrid[flank, FlankGrid.INV_DROLL]
