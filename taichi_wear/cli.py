@@ -692,6 +692,18 @@ def _histories_per_shard(given: Optional[int], old: Optional[int]) -> Optional[i
     return old
 
 
+def _precision_line(p: dict, budget: int) -> str:
+    """One line on a precision stop (``manifest["precision"]``)."""
+    if p.get("estimate") is None:
+        return (f"precision: no B10 interval within +-{p['target_percent']:g} % "
+                f"({p.get('draws', 0)} independent draws, {budget} samples in the spec)")
+    lo, hi = ("open" if v is None else f"{v:.5g}" for v in p["ci"])
+    verdict = "reached" if p["reached"] else "not reached with every sample of the spec"
+    return (f"precision {verdict}: {p['method'].replace('_', '-')} B10 {p['estimate']:.5g} [{lo}, {hi}] cycles, "
+            f"+-{p['half_width_percent']:.3g} % (target +-{p['target_percent']:g} %), {p['draws']} independent draws, "
+            f"{p['shards_used']} of {p['shards']} shards")
+
+
 @app.command()
 @cli_errors
 def campaign(
@@ -711,6 +723,10 @@ def campaign(
     workers: Optional[int] = typer.Option(None, callback=ranged(L.WORKERS),
                                           help="Run shards on a local Dask cluster of K worker processes."),
     as_json: bool = typer.Option(False, "--json", help="Print the manifest as one JSON object on stdout."),
+    precision: Optional[float] = typer.Option(
+        None, callback=ranged(L.PRECISION_PERCENT), help=_range_help(
+            "Stop once the B10's 90 % interval is within +- this percentage of it (k-integrated where that "
+            "applies, else Kaplan-Meier), checked after each shard; --resume runs the rest.", L.PRECISION_PERCENT)),
 ):
     """Run a Monte-Carlo wear campaign.
 
@@ -734,6 +750,10 @@ def campaign(
 
         executor = dask_executor(scheduler, workers)
     spec, text = load_spec(spec_path, samples, _histories_per_shard(histories_per_shard, batch_size))
+    if precision is not None:
+        from .campaign.precision import check_precision_allowed
+
+        check_precision_allowed(spec, precision, distributed=executor is not None)
     with open_campaign(spec, text, out, resume=resume, overwrite=overwrite) as run:  # refuses before any work
         from rich.console import Console
         from rich.progress import BarColumn, Progress, TextColumn, TimeRemainingColumn
@@ -747,12 +767,14 @@ def campaign(
                 rate = done / max(_time.perf_counter() - t0, 1e-9)
                 bar.update(task, completed=done, info=f"{done:.0f}/{spec.samples} samples, {rate:.2f} samples/s")
 
-            manifest = run.execute(arch.value, progress=progress, executor=executor)
+            manifest = run.execute(arch.value, progress=progress, executor=executor, precision_percent=precision)
     if as_json:
         sys.stdout.write(json.dumps(manifest) + "\n")
         return
-    typer.echo(f"{manifest['samples']} samples in {manifest['wall_s']:.1f} s: {manifest['failed']} reached end of "
+    typer.echo(f"{manifest['samples_run']} samples in {manifest['wall_s']:.1f} s: {manifest['failed']} reached end of "
                f"life, {manifest['diverged']} diverged -> {manifest['directory']}")
+    if precision is not None:
+        typer.echo(_precision_line(manifest["precision"], manifest["samples"]))
 
 
 @app.command()

@@ -116,6 +116,8 @@ QUADRATURE_POINTS = Range(2, 256, "Gauss points per potential-energy integral")
 SAMPLES = Range(1, 10_000_000, "samples of one campaign")
 BENCH_COUPLED_SAMPLES = Range(0, 65536, "samples of the coupled-loop timing of bench (0: none)")
 HISTORIES_PER_SHARD = Range(1, 1_000_000, "coupled histories per shard (one batched Taichi run; samples that differ in k alone share one)")
+PRECISION_PERCENT = Range(0.0, 100.0, "the half-width of the B10's 90 % interval in percent of the B10 (a precision "
+                          "stop): above 100 the interval reaches zero", low_open=True)
 WORKERS = Range(1, 4096, "Dask worker processes of a local cluster")
 SEED = Range(0, 2**63 - 1, "numpy SeedSequence entropy")
 

@@ -7,6 +7,7 @@ import signal
 import subprocess
 import sys
 import time
+import tomllib
 
 import numpy as np
 import pandas as pd
@@ -523,3 +524,94 @@ def test_the_old_name_of_histories_per_shard_still_works_with_a_warning(tmp_path
     r = runner.invoke(app, ["campaign", str(path), "--out", str(tmp_path / "out"), "--batch-size", "2",
                             "--histories-per-shard", "2"])
     assert r.exit_code == 2 and "--batch-size" in r.output
+
+
+def _precision_spec(tmp_path):
+    """SMALL with 32 samples of a lognormal k (the k-integrated B10 applies), 4 histories per shard."""
+    text = SMALL.format(batch=4, sampling="lhs").replace("samples = 6", "samples = 32").replace(
+        'distribution = "empirical"\nvalues = [2.74e-15, 1.67e-15, 1.19e-15]',
+        'distribution = "lognormal"\nmedian = 1.7e-15\nsigma = 0.2')
+    return write_spec(tmp_path, text=text, name="precision.toml")
+
+
+def test_precision_stop_then_resume(tmp_path):
+    """--precision (issue 31): the campaign stops at the first shard after which the k-integrated
+    B10's 90 % interval is within the target (checked from MIN_DRAWS = 16 independent draws on),
+    the stopped result set is a valid one (analyze reports the interval the stop was decided on),
+    and --resume without the option runs the rest, keeping the stopped shards bit for bit."""
+    from taichi_wear.campaign.precision import MIN_DRAWS
+
+    spec = _precision_spec(tmp_path)
+    out = tmp_path / "out"
+    # +-2 %: the 16 k-integrated draws of this spec give about +-0.5 % (k's sigma 0.2 carries most of
+    # the spread and is integrated exactly), so the first check, after 4 shards, stops it
+    r = runner.invoke(app, ["campaign", str(spec), "--out", str(out), "--precision", "2", "--json"])
+    assert r.exit_code == 0, r.output
+    m = json.loads(r.stdout)
+    p = m["precision"]
+    assert m["status"] == "precision_reached" and p["reached"] and p["method"] == "k_integrated"
+    assert p["draws"] == MIN_DRAWS and m["samples_run"] == MIN_DRAWS < m["samples"] == 32
+    lo, hi = p["ci"]
+    assert lo < p["estimate"] < hi and 100 * (hi - lo) / (2 * p["estimate"]) == pytest.approx(p["half_width_percent"])
+    assert p["half_width_percent"] <= 2.0
+    stopped = pd.read_parquet(out / "small" / "samples.parquet")
+    assert len(stopped) == MIN_DRAWS and stopped["sample_id"].tolist() == list(range(MIN_DRAWS))
+    a = runner.invoke(app, ["analyze", str(out / "small"), "--json", "--no-plots"])
+    assert a.exit_code == 0, a.output
+    b10 = json.loads(a.stdout)["life"]["k_integrated"]["B10"]
+    assert b10["estimate"] == p["estimate"] and b10["ci"] == p["ci"]  # the same estimator, seed and draws
+    # a tighter target than the samples can give: the rest runs, and the manifest says it was not reached
+    r = runner.invoke(app, ["campaign", str(spec), "--out", str(out), "--resume", "--precision", "0.001", "--json"])
+    assert r.exit_code == 0, r.output
+    m = json.loads(r.stdout)
+    assert m["status"] == "complete" and m["samples_run"] == 32 and not m["precision"]["reached"]
+    assert sum(bool(s.get("skipped")) for s in m["shards"]) == 4  # the stopped shards were kept, not rerun
+    full = pd.read_parquet(out / "small" / "samples.parquet")
+    pd.testing.assert_frame_equal(full.iloc[:MIN_DRAWS], stopped, check_exact=True)
+    # a precision stop that the finished shards already meet runs nothing
+    r = runner.invoke(app, ["campaign", str(spec), "--out", str(out), "--resume", "--precision", "50", "--json"])
+    assert r.exit_code == 0 and json.loads(r.stdout)["precision"]["reached"]
+
+
+@pytest.mark.parametrize("args,key", [(["--precision", "0"], "--precision"), (["--precision", "-1"], "--precision"),
+                                      (["--precision", "1", "--workers", "2"], "--precision")])
+def test_precision_refusals(tmp_path, args, key):
+    spec = _precision_spec(tmp_path)
+    out = tmp_path / "out"
+    r = runner.invoke(app, ["campaign", str(spec), "--out", str(out), *args])
+    assert r.exit_code == 2, r.output
+    assert one_error_line(r.output).startswith(f"error: {key}") and not out.exists()
+
+
+def test_precision_refuses_a_grid(tmp_path):
+    text = SMALL.format(batch=2, sampling="lhs").replace(
+        'distribution = "uniform"\nlow = 0.1\nhigh = 0.2', 'distribution = "grid"\nvalues = [0.1, 0.2]')
+    spec = write_spec(tmp_path, text=text)
+    r = runner.invoke(app, ["campaign", str(spec), "--out", str(tmp_path / "out"), "--precision", "1"])
+    assert r.exit_code == 2 and "grid" in one_error_line(r.output) and not (tmp_path / "out").exists()
+
+
+def test_precision_check_uses_the_independent_draws_and_shrinks_as_one_over_root_n():
+    """b10_precision on synthetic lives (no simulation): Kaplan-Meier where k is not integrable;
+    None below MIN_DRAWS; the Saltelli AB rows are not counted; the half-width falls about as
+    1/sqrt(n) (4x the draws: 0.5x, within 0.3-0.7 for a bootstrap / Greenwood interval)."""
+    from taichi_wear.campaign.precision import MIN_DRAWS, b10_precision
+    from taichi_wear.campaign.spec import parse_spec
+
+    rng = np.random.default_rng(7)
+
+    def frame(n):
+        life = np.exp(rng.normal(np.log(5e4), 0.3, n))
+        return pd.DataFrame({"sample_id": np.arange(n), "life_cycles": life, "censored": np.zeros(n, bool),
+                             "status": pd.array(["ok"] * n, dtype="string")})
+
+    text = SMALL.format(batch=2, sampling="lhs").replace(  # k not sampled: no k to integrate
+        '[inputs.wear_coefficient_m2_per_N]\ndistribution = "empirical"\nvalues = [2.74e-15, 1.67e-15, 1.19e-15]\n', '')
+    spec = parse_spec(tomllib.loads(text.replace("samples = 6", "samples = 4000")))
+    assert b10_precision(frame(MIN_DRAWS - 1), spec) is None
+    small, large = b10_precision(frame(1000), spec), b10_precision(frame(4000), spec)
+    assert small["method"] == "kaplan_meier" and small["draws"] == 1000
+    assert 0.3 < large["half_width_percent"] / small["half_width_percent"] < 0.7
+    # Saltelli over one input: 3072 = 1024 x (2 + 1) rows, of which A and B (the first 2048) are draws
+    salt = parse_spec(tomllib.loads(text.replace("samples = 6", "samples = 3072").replace('"lhs"', '"saltelli"')))
+    assert b10_precision(frame(3072), salt)["draws"] == 2048

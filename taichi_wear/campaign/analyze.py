@@ -78,6 +78,9 @@ def sobol_analysis(samples: pd.DataFrame, spec, confidence: float) -> dict:
         return {"note": "the campaign was not sampled with sampling = \"saltelli\": no Sobol indices"}
     if (samples["status"] != "ok").any():
         return {"note": "diverged samples break the Saltelli design: no Sobol indices"}
+    if len(samples) != spec.samples:  # a precision stop (campaign.precision) ran the first shards only
+        return {"note": f"the campaign ran {len(samples)} of the design's {spec.samples} samples (a precision stop): "
+                        "the Saltelli design is incomplete, no Sobol indices (--resume runs the rest)"}
     s = samples.sort_values("sample_id")
     out = {"inputs": drawn}
     found = uncensored_output(s)

@@ -246,20 +246,25 @@ def check_output_root(out_root) -> Path:
     return root
 
 
-def write_manifest(rs: ResultSet, res: dict, spec_text: str, arch: str, shard_info: list, wall_s: float) -> dict:
-    """Combine the shard sample files into samples.parquet, then write the manifest."""
+def write_manifest(rs: ResultSet, res: dict, spec_text: str, arch: str, shard_info: list, wall_s: float,
+                   extra: dict | None = None) -> dict:
+    """Combine the sample files of the finished shards (``shard_info``: every shard, or those a
+    precision stop ran) into samples.parquet, then write the manifest; ``extra``: more manifest
+    keys (the precision stop's)."""
     from ..io import atomic_path, write_parquet
 
     spec = parse_spec(res, stored=True)
     n = len(shard_members(spec))
-    parts = [pd.read_parquet(rs.shard_file(i)) for i in range(n)]
+    finished = sorted(s["shard"] for s in shard_info)
+    parts = [pd.read_parquet(rs.shard_file(i)) for i in finished]
     samples = pd.concat(parts, ignore_index=True).sort_values("sample_id", kind="stable").reset_index(drop=True)
     write_parquet(samples, rs.dir / "samples.parquet", file_metadata(res))
-    manifest = {"name": res["name"], "status": "complete", "spec_given": spec_text, "spec_resolved": res,
+    manifest = {"name": res["name"], "status": "complete" if len(finished) == n else "precision_reached",
+                "spec_given": spec_text, "spec_resolved": res,
                 "spec_hash": spec_hash(res), "versions": versions(), "seed": res["seed"], "arch": arch,
-                "samples": res["samples"], "wall_s": wall_s, "shards": shard_info,
+                "samples": res["samples"], "samples_run": int(len(samples)), "wall_s": wall_s, "shards": shard_info,
                 "failed": int((~samples["censored"]).sum()), "diverged": int((samples["status"] != "ok").sum()),
-                "fitted_inputs": fitted_inputs(spec), "k_free_horizon_m2_per_N": k_free_horizon(spec)}
+                "fitted_inputs": fitted_inputs(spec), "k_free_horizon_m2_per_N": k_free_horizon(spec), **(extra or {})}
     with atomic_path(rs.dir / "manifest.json") as tmp:
         tmp.write_text(json.dumps(manifest, indent=2))
     return manifest

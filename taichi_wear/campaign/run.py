@@ -46,7 +46,7 @@ class Campaign:
         self.spec, self.spec_text, self.rs, self.res = spec, spec_text, rs, res
         self.stage = stage  # the checked stage (check_campaign), reused by the shards run here
 
-    def execute(self, arch: str = "cpu", progress=None, executor=None) -> dict:
+    def execute(self, arch: str = "cpu", progress=None, executor=None, precision_percent: float | None = None) -> dict:
         """Run the shards not finished yet and write samples.parquet and the manifest.
 
         ``executor(res, todo, arch, on_stage)`` yields ``(shard, run_shard result)`` as shards
@@ -55,6 +55,12 @@ class Campaign:
         executor, only complete shards are written, each atomically, by this process.
         Finished shards are checked first (:meth:`ResultSet.verified_shards`): a shard
         damaged by a crash or a full disk is computed again.
+
+        ``precision_percent``: a precision stop (:mod:`.precision`; here, one shard after
+        another): the B10's interval is checked on the finished shards before the first shard
+        runs and after each, and the campaign stops once it is within +- that percentage of
+        the B10.  samples.parquet then holds the finished shards, the manifest says
+        ``"status": "precision_reached"`` with what was reached, and ``--resume`` runs the rest.
         """
         from ..backend import init
 
@@ -79,10 +85,13 @@ class Campaign:
             partial[i] = float(np.mean(np.where(active, np.minimum(cycles / limit, 1.0), 1.0))) * size[i]
             report()
 
+        stop = None if precision_percent is None else _PrecisionStop(spec, precision_percent, rs, done)
         if executor is None:
             init(arch)
             executor = functools.partial(_local_results, stage=self.stage)
         report()
+        if stop is not None and stop.reached():
+            todo = []
         for i, (samples, stages, profiles, timings) in executor(res, todo, arch, on_stage):
             write_shard(rs, res, i, samples, stages, profiles)
             partial.pop(i, None)
@@ -92,8 +101,50 @@ class Campaign:
             if i in rejected:
                 info[i]["recomputed_because"] = rejected[i]
             report()
+            if stop is not None and stop.add(i, samples):
+                break
         shard_info = [info[i] for i in sorted(info)]
-        return write_manifest(rs, res, self.spec_text, arch, shard_info, time.perf_counter() - t0) | {"directory": str(rs.dir)}
+        extra = None if stop is None else stop.record(len(members))
+        return write_manifest(rs, res, self.spec_text, arch, shard_info, time.perf_counter() - t0,
+                              extra) | {"directory": str(rs.dir)}
+
+
+class _PrecisionStop:
+    """The precision stop of :meth:`Campaign.execute` (:mod:`.precision`): the samples of the
+    finished shards and the B10 check on them."""
+
+    def __init__(self, spec: CampaignSpec, precision_percent: float, rs: ResultSet, done: set[int]):
+        import pandas as pd
+
+        self.spec, self.target = spec, float(precision_percent)
+        self.parts = {i: pd.read_parquet(rs.shard_file(i)) for i in sorted(done)}
+        self.check = None
+        self._update()
+
+    def _update(self):
+        import pandas as pd
+
+        from .precision import b10_precision
+
+        self.check = b10_precision(pd.concat(list(self.parts.values()), ignore_index=True),
+                                   self.spec) if self.parts else None
+
+    def reached(self) -> bool:
+        from .precision import reached
+
+        return reached(self.check, self.target)
+
+    def add(self, shard: int, samples) -> bool:
+        """Count a finished shard; True when the target is reached."""
+        self.parts[shard] = samples
+        self._update()
+        return self.reached()
+
+    def record(self, n_shards: int) -> dict:
+        """What the manifest says of the stop."""
+        c = self.check or {}
+        return {"precision": {"target_percent": self.target, "reached": self.reached(),
+                              "shards_used": len(self.parts), "shards": n_shards, **c}}
 
 
 @contextlib.contextmanager
