@@ -9,11 +9,13 @@ Both are computed on the independent draws of the finished shards
 (:func:`taichi_wear.campaign.design.independent_draws`), with ``analyze``'s confidence and
 bootstrap seed, so ``analyze`` of the stopped result set reports the same interval.
 
-The shards hold the design's rows in order (:func:`taichi_wear.campaign.sharing.shard_members`),
-so the finished shards are a prefix of the design: of a random or Latin hypercube design,
-draws from the input distribution; of a scrambled Sobol sequence (``sobol``, and the A and B
-blocks of ``saltelli``), its first points.  A grid's prefix is a corner of the grid, not a
-sample of anything: a grid campaign cannot stop at a precision.
+The shards hold the design's rows in order (:func:`taichi_wear.campaign.sharing.shard_members`)
+and run in order, so the finished shards are a prefix of the design (after a ``--resume``, with
+whatever shards an earlier run finished: rows fixed before any outcome was seen, a sample
+too): of a random or Latin hypercube design, draws from the input distribution; of a scrambled
+Sobol sequence (``sobol``, and the A and B blocks of ``saltelli``), its first points.  A grid's
+prefix is a corner of the grid, not a sample of anything: a grid campaign cannot stop at a
+precision.
 
 Stopping the first time an interval is narrow enough is a sequential rule: the interval of
 the stopped campaign covers a little less often than its nominal 90 % (Siegmund, *Sequential

@@ -142,7 +142,9 @@ class _PrecisionStop:
 
     def record(self, n_shards: int) -> dict:
         """What the manifest says of the stop."""
-        c = self.check or {}
+        c = dict(self.check or {})
+        if "half_width_percent" in c and not np.isfinite(c["half_width_percent"]):
+            c["half_width_percent"] = None  # an open interval (JSON has no infinity)
         return {"precision": {"target_percent": self.target, "reached": self.reached(),
                               "shards_used": len(self.parts), "shards": n_shards, **c}}
 
