@@ -305,13 +305,13 @@ def integrator(real_name: str = "f64"):
         return rec
 
     @ti.func
-    def record(N: ti.template(), S: ti.template(), wear: ti.template(), b, r, rec, cs1, sn1, w, node: ti.template(),
+    def record(N: ti.template(), S: ti.template(), wear: ti.template(), b, r, rec, cs1, sn1, w, node,
                stats: ti.template(), harm: ti.template(), energy: ti.template(), series: ti.template()):
         """Add one end of recorded step ``r`` of sample ``b`` (``record_values`` ``rec``) with
         quadrature weight ``w`` [s] to the statistics, the DTE Fourier sums (cos, sin of the
         mesh phase: cs1, sn1) and the work integrals: the trapezoid rule over every step, its
         start (``node``, which also gives min, max and the series) and its end each with half
-        the step.  Steps end on the contact events (``DynamicsProblem.run``), so each step's
+        the step (``node`` 1, 0: the end).  Steps end on the contact events (``DynamicsProblem.run``), so each step's
         integrand is smooth and the rule second order whatever the jumps between steps.  The
         sums run about the first recorded value (``Stat.SHIFT``), so the std of a channel
         with a large mean does not cancel."""
@@ -319,7 +319,7 @@ def integrator(real_name: str = "f64"):
         R = ti.static(record_layout(N, S, wear))
         for j in ti.static(range(C.size)):  # channel j: row j of the statistics and of the series
             x = rec[R.channels[j]]
-            if ti.static(node):
+            if node == 1:
                 if r == 0:
                     stats[b, j, Stat.MIN] = x
                     stats[b, j, Stat.MAX] = x
@@ -349,7 +349,7 @@ def integrator(real_name: str = "f64"):
             energy[b, e] = energy[b, e] + rec[R.power[e]] * w
 
     @ti.func
-    def keep_contacts(N: ti.template(), S: ti.template(), b, rec, scratch: ti.template(), at: ti.template()):
+    def keep_contacts(N: ti.template(), S: ti.template(), b, rec, scratch: ti.template(), at):
         """Copy the pair contacts of a recorded instant into block ``at`` (0: the step's start,
         1: its end) of the sample's scratch row, where one copy of the wear code reads them
         for every pair slot (a loop over a local vector would be unrolled 2 N S times)."""
@@ -421,14 +421,24 @@ def integrator(real_name: str = "f64"):
             film = film_sp
             if k // S >= N:
                 film = film_rp
-            if first and f_a > 0.0:  # the first half with the start's contact
-                func_accumulate_pair(wprof, wgrid, wpar, wacc, wfilm, cols, lubricated, b1, b2, k // S >= N,
-                                     scratch[b, at + PairContact.ROLL] + quarter, f_a, s_a, geo[G.R_SUN],
-                                     geo[G.R_RING], geo[G.R_PLANET], quarter, inv_v, film)
-            if f_b > 0.0:  # the end's interval with the end's contact
-                func_accumulate_pair(wprof, wgrid, wpar, wacc, wfilm, cols, lubricated, b1, b2, k // S >= N,
-                                     scratch[b, at + PairContact.ROLL] + end_centre, f_b, s_b, geo[G.R_SUN],
-                                     geo[G.R_RING], geo[G.R_PLANET], end_half, inv_v, film)
+            # part 0: the first half with the start's contact; part 1: the end's interval with the end's
+            # contact (one copy of the zone code, chosen at run time)
+            for part in range(2):
+                f = f_a
+                s_abs = s_a
+                centre = quarter
+                half = quarter
+                go = first and f_a > 0.0
+                if part == 1:
+                    f = f_b
+                    s_abs = s_b
+                    centre = end_centre
+                    half = end_half
+                    go = f_b > 0.0
+                if go:
+                    func_accumulate_pair(wprof, wgrid, wpar, wacc, wfilm, cols, lubricated, b1, b2, k // S >= N,
+                                         scratch[b, at + PairContact.ROLL] + centre, f, s_abs, geo[G.R_SUN],
+                                         geo[G.R_RING], geo[G.R_PLANET], half, inv_v, film)
 
     @ti.kernel
     def kernel_rk4(
@@ -520,18 +530,23 @@ def integrator(real_name: str = "f64"):
                     for stage in range(RK4.stages):  # a dynamic loop: one copy of the RHS, not four
                         c = 0.0
                         weight = 0.0
+                        c_contact = 0.0  # the contacts' stage time
+                        fresh = 0  # 1: the stage is at a new time
                         for i in ti.static(range(RK4.stages)):
                             if stage == i:
                                 c = RK4.c[i]
                                 weight = RK4.b_numerator[i]
+                                c_contact = stage_c[i]
+                                if ti.static(i == 0 or RK4.c[i] != RK4.c[i - 1]):
+                                    fresh = 1
                         # the contacts depend on time only: a stage at a new time needs new ones,
                         # taken just inside the step at its ends (RK4.inset) so that a contact event
-                        # on a step boundary is seen from the step's own side
-                        for i in ti.static(range(RK4.stages)):
-                            if ti.static(i == 0 or RK4.c[i] != RK4.c[i - 1]):
-                                if stage == i:
-                                    rho, kk, ee, eps, deps = contacts(N, S, excite, b, t_a + stage_c[i] * dt,
-                                                                      roll_speed, minfo_l, xi0_l, tab, exc_l, rg_l)
+                        # on a step boundary is seen from the step's own side; one copy of the
+                        # contact code, called at run time (three compile-time copies took a third
+                        # of the kernel's build in every process: docs/performance.md)
+                        if fresh == 1:
+                            rho, kk, ee, eps, deps = contacts(N, S, excite, b, t_a + c_contact * dt,
+                                                              roll_speed, minfo_l, xi0_l, tab, exc_l, rg_l)
                         qs = q + (c * dt) * kq
                         vs = v + (c * dt) * kv
                         a, diag = rhs(N, S, wear, excite, qs, vs, rho, kk, ee, eps, deps, pl, mcs_l, pcs_l, rg_l,
@@ -544,18 +559,15 @@ def integrator(real_name: str = "f64"):
                             rec = record_values(N, S, wear, qs, vs, diag, pl, w_s, w_c, geo_l, kb_l, cb_l,
                                                 pcs_l)
                             r = step - record_from
-                            if stage == 0:
-                                record(N, S, wear, b, r, rec, sched[j_, Node.COS], sched[j_, Node.SIN], 0.5 * dt,
-                                       True, stats, harm, energy, series)
-                                if ti.static(wear):
-                                    if integrate[b] != 0:
-                                        keep_contacts(N, S, b, rec, scratch, 0)
-                            else:
-                                record(N, S, wear, b, r, rec, sched[j_ + 1, Node.COS], sched[j_ + 1, Node.SIN],
-                                       0.5 * dt, False, stats, harm, energy, series)
-                                if ti.static(wear):
-                                    if integrate[b] != 0:
-                                        keep_contacts(N, S, b, rec, scratch, 1)
+                            end = 0  # 0: the step's start (a node), 1: its end; one copy of each at run time
+                            if stage != 0:
+                                end = 1
+                            record(N, S, wear, b, r, rec, sched[j_ + end, Node.COS], sched[j_ + end, Node.SIN],
+                                   0.5 * dt, 1 - end, stats, harm, energy, series)
+                            if ti.static(wear):
+                                if integrate[b] != 0:
+                                    keep_contacts(N, S, b, rec, scratch, end)
+                                    if end == 1:
                                         # the next step's length (the schedule repeats every period)
                                         j_n = j_ + 1
                                         if j_n == M:
