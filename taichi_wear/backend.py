@@ -84,6 +84,38 @@ from .choices import ARCHES  # noqa: E402
 with taichi_output():
     import taichi as ti  # noqa: E402
 
+
+
+def _short_kernel_positions() -> bool:
+    """Make Taichi's kernel build cheaper in every process (docs/performance.md, *Time to an
+    answer*).  Taichi 1.7 rebuilds a kernel's IR from its Python AST in each process before it
+    looks in the offline cache, and for every statement it formats a source excerpt with a caret
+    line (``ASTTransformerContext.get_pos_info``, text-wrapped to 80 columns), kept as the
+    statement's debug information for error messages.  That formatting was 0.9 s of the dynamics
+    kernel's 1.4 s AST transform.  Here a statement's position is its file, line and function
+    alone: the compiled code and the offline cache key do not change (the cached kernels are
+    found as before), only a kernel's compile-error message loses its caret excerpt.
+    ``TAICHI_WEAR_TAICHI_POSITIONS=1`` keeps Taichi's own.  Returns whether it was applied (only
+    where Taichi has the method this replaces)."""
+    if os.environ.get("TAICHI_WEAR_TAICHI_POSITIONS", "").strip().lower() not in ("", "0", "false", "no"):
+        return False
+    try:
+        from taichi.lang.ast import ast_transformer_utils as utils
+    except ImportError:
+        return False
+    context = getattr(utils, "ASTTransformerContext", None)
+    if context is None or not hasattr(context, "get_pos_info"):
+        return False
+
+    def get_pos_info(self, node):
+        return f'File "{self.file}", line {node.lineno + self.lineno_offset}, in {self.func.func.__name__}:\n'
+
+    context.get_pos_info = get_pos_info
+    return True
+
+
+SHORT_KERNEL_POSITIONS = _short_kernel_positions()
+
 ARCHS = {"cpu": ti.cpu, "cuda": ti.cuda, "vulkan": ti.vulkan}
 assert tuple(ARCHS) == ARCHES
 _state: dict = {}

@@ -346,3 +346,25 @@ def test_float32_option_close_to_float64():
     for k in ("force_sp_0_N", "dte_sp_0_m", "load_sharing_dynamic_0"):
         # float32 carries ~7 digits; integrated over 2560 steps the means agree to 1e-3
         assert r32.column(k) == pytest.approx(r64.column(k), rel=1e-3)
+
+
+def test_short_kernel_positions_keep_file_line_and_function():
+    """backend._short_kernel_positions (docs/performance.md, *Time to an answer*): a kernel's
+    statement positions are file, line and function without Taichi's caret excerpt, so that a
+    compile error still says where it is; the replacement is applied on this Taichi."""
+    from taichi_wear import backend
+    from taichi_wear.backend import ensure_init, ti
+
+    ensure_init()
+    assert backend.SHORT_KERNEL_POSITIONS
+
+    @ti.kernel
+    def broken(x: ti.types.ndarray()):
+        for i in range(1):
+            x[i] = not_defined_anywhere + 1.0  # noqa: F821
+
+    with pytest.raises(Exception) as err:
+        broken(np.zeros(1))
+    msg = str(err.value)
+    assert __file__ in msg and "in broken" in msg and "not_defined_anywhere" in msg
+    assert "^^^" not in msg  # no caret excerpt: the short form
