@@ -933,11 +933,13 @@ def twin(
         "Effective sample size each posterior must reach.", L.MIN_ESS)),
     seed: int = typer.Option(2026, callback=ranged(L.SEED), help="Seed of the prior, the truths and the noise."),
     arch: Arch = typer.Option(Arch.cpu, help="Taichi backend."),
+    scenario: Optional[list[str]] = typer.Option(
+        None, help="A scenario to run (repeat for several): wear, vibration or mass; default all."),
     as_json: bool = JSON_OPT,
 ):
     """Twin experiments of update on known gearboxes.
 
-    Truths drawn from the prior, observed with noise (sun wear; s-p DTE std alone), each
+    Truths drawn from the prior, observed with noise (sun wear; s-p DTE std alone; weighed mass loss alone), each
     updating the prior: coverage of the 90 % interval of k, narrowing, remaining-life error
     (docs/model.md section 11).  Resumable: finished campaigns and posteriors are kept.
 
@@ -947,10 +949,14 @@ def twin(
     if min_ess > particles:  # refused before two campaigns run, as update would refuse it after
         raise SpecError("--min-ess", min_ess, f"cannot exceed --particles ({particles}): a refinement round of "
                         "that many particles never reaches it")
-    from .updating.twin import run as run_twin
+    from .updating.twin import SCENARIOS, run as run_twin
 
+    for name in scenario or ():
+        if name not in SCENARIOS:
+            raise SpecError("--scenario", name, f"not one of {', '.join(SCENARIOS)}")
     res = run_twin(out, truths, prior_samples, particles, min_ess, seed, arch.value,
-                   log=lambda line: typer.echo(line, err=True))
+                   log=lambda line: typer.echo(line, err=True),
+                   scenarios=tuple(dict.fromkeys(scenario)) if scenario else tuple(SCENARIOS))
     if as_json:
         sys.stdout.write(json.dumps(res) + "\n")
         return

@@ -479,7 +479,7 @@ def test_update_on_a_prior_with_pin_errors(tmp_path):
 
 
 @pytest.mark.parametrize("option, value", [("--truths", "0"), ("--particles", "8"), ("--min-ess", "1"),
-                                           ("--prior-samples", "0")])
+                                           ("--prior-samples", "0"), ("--scenario", "noise")])
 def test_twin_refuses_values_out_of_range(tmp_path, option, value):
     r = runner.invoke(app, ["twin", "--out", str(tmp_path / "twin"), option, value])
     lines = [ln for ln in r.output.splitlines() if ln.strip()]
@@ -495,7 +495,7 @@ def test_twin_study_runs_from_the_cli(tmp_path):
                             "--particles", "16", "--min-ess", "10", "--json"])
     assert r.exit_code == 0, r.output
     res = json.loads(r.stdout)
-    assert res["truths"] == 1 and set(res["scenarios"]) == {"wear", "vibration"}
+    assert res["truths"] == 1 and set(res["scenarios"]) == {"wear", "vibration", "mass"}
     for s in res["scenarios"].values():
         assert s["n"] == 1 and s["coverage"] in (0.0, 1.0)
 
@@ -505,3 +505,23 @@ def test_twin_refuses_more_effective_samples_than_particles_before_any_work(tmp_
     lines = [ln for ln in r.output.splitlines() if ln.strip()]
     assert r.exit_code == 2 and len(lines) == 1 and "--min-ess" in lines[0], r.output
     assert not (tmp_path / "twin").exists()
+
+
+@pytest.mark.study  # 50 twin updates from a weighed mass loss, about 1 min on 2 cores
+def test_a_weighed_mass_loss_calibrates_k_honestly(tmp_path):
+    """Issue 30's honesty check, on the planetary set (the test-rig pair is not built): 50
+    truths drawn from the prior, each weighed (total mass loss of sun, planets and ring at 2e4
+    and 4e4 cycles, multiplicative error of log-std 0.4) and updated; the 90 % posterior
+    interval of k holds the true k in 80-97 % of them.  With a correct likelihood the count is
+    binomial(50, 0.9): sd 2.1 truths, so the window is -2.4 / +1.7 sd (the issue's bounds);
+    a likelihood that ignored the multiplicative error (intervals too narrow) or double-counted
+    it (too wide) falls outside.  Seeded (measured 2026-12-22: 45 of 50, intervals 1.23x
+    narrower than the prior's in the median)."""
+    from taichi_wear.updating.twin import run as run_twin
+
+    res = run_twin(tmp_path / "twin", truths=50, prior_samples=1024, particles=256, min_ess=100, seed=2026,
+                   scenarios=("mass",))
+    m = res["scenarios"]["mass"]
+    assert m["n"] == 50
+    assert 0.80 <= m["coverage"] <= 0.97, m["coverage"]
+    assert m["width_ratio_min"] > 1.0  # a weighing always adds information

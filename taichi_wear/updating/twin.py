@@ -11,7 +11,11 @@ than the prior's does.
 Scenarios: ``wear`` observes the sun's largest wear depth at 2e4 and 4e4 cycles with a
 0.2 um standard deviation (profilometry of a flank replica resolves ~0.1-0.5 um);
 ``vibration`` observes only the s-p DTE standard deviation at the same cycles with a 5 %
-relative error (a repeatability assumed for an rms feature at a steady operating point).
+relative error (a repeatability assumed for an rms feature at a steady operating point);
+``mass`` observes only the set's weighed total mass loss (sun, planets and ring, docs/model.md
+section 15) at the same cycles with a multiplicative error of log-std 0.4, a factor 1.5 per
+standard deviation: an assumed scatter of the order of the gear wear tests' reproducibility
+(tens of percent between laboratories; the ASTM D4998 figures were not checked here).
 
 The truth and the prior come from the same model, so the study checks the statistics, not
 the physics; it runs at a coarse resolution (81 flank points, 256 steps per period, 2 um
@@ -56,7 +60,8 @@ histories_per_shard = {batch}
 """
 OBSERVED_AT = (2e4, 4e4)
 SCENARIOS = {"wear": {"quantity": "wear_max_sun_m", "std": 2e-7},
-             "vibration": {"quantity": "dte_sp_m_std", "relative_std": 0.05}}
+             "vibration": {"quantity": "dte_sp_m_std", "relative_std": 0.05},
+             "mass": {"quantity": "mass_loss_total_mg", "log_std": 0.4}}
 KEY = "wear_coefficient_m2_per_N"
 
 
@@ -74,7 +79,8 @@ def _campaign(text: str, out: Path, arch: str):
 
 
 def run(out: Path, truths: int = 32, prior_samples: int = 1024, particles: int = 256, min_ess: int = 100,
-        seed: int = 2026, arch: str = "cpu", log=lambda s: None) -> dict:
+        seed: int = 2026, arch: str = "cpu", log=lambda s: None, scenarios: tuple = tuple(SCENARIOS)) -> dict:
+    """The study over ``scenarios`` (names of :data:`SCENARIOS`); see the module docstring."""
     from ..campaign.analyze import load_result_set
     from .observations import synthesize
     from .run import open_update
@@ -96,7 +102,8 @@ def run(out: Path, truths: int = 32, prior_samples: int = 1024, particles: int =
         f"{len(tsamples)} failed before)")
     settings = SMCSettings(min_ess=min_ess, particles=particles, seed=seed)
     results = {}
-    for scenario, obs_kw in SCENARIOS.items():
+    for scenario in scenarios:
+        obs_kw = SCENARIOS[scenario]
         rows = []
         for _, t in chosen.iterrows():
             i = int(t["sample_id"])
@@ -104,7 +111,8 @@ def run(out: Path, truths: int = 32, prior_samples: int = 1024, particles: int =
             path.parent.mkdir(parents=True, exist_ok=True)
             path.write_text(synthesize(tstages[tstages["sample_id"] == i], [obs_kw["quantity"]], OBSERVED_AT,
                                        seed=seed * 1000 + i, std=obs_kw.get("std"),
-                                       relative_std=obs_kw.get("relative_std"), description=f"twin {scenario} {i}"))
+                                       relative_std=obs_kw.get("relative_std"), log_std=obs_kw.get("log_std"),
+                                       description=f"twin {scenario} {i}"))
             with open_update(prior_dir, path, out / "posteriors", f"{scenario}-{i:03d}", settings, resume=True) as up:
                 m = json.loads((up.rs.dir / "manifest.json").read_text()) if (
                     up.rs.dir / "manifest.json").is_file() else up.execute(arch)
