@@ -396,7 +396,14 @@ def bench(
                    f"steps): {c['s_per_sample']:.3f} s per sample, {c['samples_per_min']:.0f} samples/min "
                    f"(stiffness {c['stiffness_s']:.1f} s, dynamics {c['dynamics_s']:.1f} s, wear {c['wear_s']:.1f} s)")
     if "compile" in res:
-        typer.echo(f"  compile: {res['compile']}")
+        c = res["compile"]
+        if "error" in c:
+            typer.echo(f"  compile: {c['error']}")
+        else:
+            w = c["warm_start"]
+            typer.echo(f"  compile (dynamics without wear, fresh process): cold {c['cold_s']:.1f} s, warm {c['warm_s']:.2f} s "
+                       f"(Taichi's AST transform {w['kernel_ast_s']:.2f} s, cache lookup and load "
+                       f"{w['kernel_load_s']:.2f} s); import {w['import_s']:.2f} s, ti.init {w['init_s']:.2f} s")
 
 
 from .coupled.settings import RANGES as _SETTING_RANGES  # noqa: E402  (the settings of a coupled run, declared once)

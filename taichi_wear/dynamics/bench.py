@@ -88,7 +88,19 @@ _COMPILE_SNIPPET = """
 import json, sys, time
 t0 = time.perf_counter()
 from taichi_wear import backend
+t_import = time.perf_counter()
 backend.init("cpu", offline_cache={cache})
+t_init = time.perf_counter()
+from taichi.lang import kernel_impl
+built = [0.0]
+materialize = kernel_impl.Kernel.materialize
+def timed(self, *a, **k):  # Taichi's AST transform into its IR, before any cache lookup
+    t = time.perf_counter()
+    try:
+        return materialize(self, *a, **k)
+    finally:
+        built[0] += time.perf_counter() - t
+kernel_impl.Kernel.materialize = timed
 from taichi_wear.dynamics.bench import _problem
 p = _problem(1)
 t1 = time.perf_counter()
@@ -96,21 +108,30 @@ p.run(1, 1, steps_per_period=8)
 t2 = time.perf_counter()
 p.run(1, 1, steps_per_period=8)
 t3 = time.perf_counter()
-print(json.dumps({{"first_call_s": t2 - t1, "second_call_s": t3 - t2}}))
+print(json.dumps({{"import_s": t_import - t0, "init_s": t_init - t_import, "first_call_s": t2 - t1,
+                  "second_call_s": t3 - t2, "materialize_s": built[0]}}))
 """
 
 
 def compile_times() -> dict:
-    """Kernel compile time: cold (offline cache off) and warm (cache on, already filled)."""
+    """Kernel compile time, each in a fresh process: cold (offline cache off) and warm (cache on,
+    already filled), and where a warm process's start-up goes (``warm_start``: importing the
+    package's Taichi layer, ``ti.init``, and the first call's overhead split into Taichi's AST
+    transform, which it repeats in every process, and the rest, the cache lookup and loading;
+    docs/performance.md, *Time to an answer*).  The kernel is the dynamics without wear; a
+    campaign's, with wear, takes about twice as long."""
     out = {}
     for label, cache in (("cold", "False"), ("warm_fill", "True"), ("warm", "True")):
         r = subprocess.run([sys.executable, "-c", _COMPILE_SNIPPET.format(cache=cache)],
                            capture_output=True, text=True, env=dict(os.environ, TI_SKIP_VERSION_CHECK="ON"))
         if r.returncode != 0:
             return {"error": r.stderr.strip().splitlines()[-1] if r.stderr else "failed"}
-        d = json.loads(r.stdout.strip().splitlines()[-1])
-        out[label] = d["first_call_s"] - d["second_call_s"]
-    return {"cold_s": out["cold"], "warm_s": out["warm"]}
+        out[label] = json.loads(r.stdout.strip().splitlines()[-1])
+    w = out["warm"]
+    overhead = w["first_call_s"] - w["second_call_s"]
+    return {"cold_s": out["cold"]["first_call_s"] - out["cold"]["second_call_s"], "warm_s": overhead,
+            "warm_start": {"import_s": w["import_s"], "init_s": w["init_s"], "kernel_ast_s": w["materialize_s"],
+                           "kernel_load_s": overhead - w["materialize_s"]}}
 
 
 DEFAULT_BATCHES = (1, 64, 1024, 8192)
