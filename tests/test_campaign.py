@@ -558,8 +558,11 @@ def test_precision_stop_then_resume(tmp_path):
     assert len(stopped) == MIN_DRAWS and stopped["sample_id"].tolist() == list(range(MIN_DRAWS))
     a = runner.invoke(app, ["analyze", str(out / "small"), "--json", "--no-plots"])
     assert a.exit_code == 0, a.output
-    b10 = json.loads(a.stdout)["life"]["k_integrated"]["B10"]
+    summary = json.loads(a.stdout)
+    b10 = summary["life"]["k_integrated"]["B10"]
     assert b10["estimate"] == p["estimate"] and b10["ci"] == p["ci"]  # the same estimator, seed and draws
+    assert summary["status"] == "precision_reached" and summary["design_samples"] == 32
+    assert "stopped at its precision" in (out / "small" / "analysis.md").read_text()
     # a tighter target than the samples can give: the rest runs, and the manifest says it was not reached
     r = runner.invoke(app, ["campaign", str(spec), "--out", str(out), "--resume", "--precision", "0.001", "--json"])
     assert r.exit_code == 0, r.output

@@ -210,6 +210,8 @@ def analyze(directory, plots: bool = True) -> dict:
                "histories": history_count(samples, spec, manifest), "ok": int(all_ok.sum()),
                "diverged": int((~all_ok).sum()), "censored": int((all_ok & samples["censored"]).sum()),
                "saltelli": parsed.sampling == "saltelli", "cycle_limit": spec["life"]["cycle_limit"],
+               "status": manifest.get("status", "complete"), "design_samples": int(spec["samples"]),
+               "precision": manifest.get("precision"),
                "life": res,
                "failure_modes": {str(k): int(v) for k, v in ok.loc[~ok["censored"], "failure_mode"].value_counts().items()},
                "sensitivity": {"spearman": lifelib.sensitivity(ok, inputs),
@@ -325,6 +327,11 @@ def _markdown(s: dict) -> str:
          f"{s['samples']} samples{hist}, {s['ok']} ok, {s['diverged']} diverged, {s['censored']} censored at the "
          f"cycle limit of {s['cycle_limit']:.4g} sun revolutions. The life statistics use {used}: "
          f"{r['failures']} failures, {r['censored']} censored.\n"]
+    if s.get("status") == "precision_reached":
+        p = s["precision"]
+        L.append(f"The campaign stopped at its precision (`--precision {p['target_percent']:g}`): {s['samples']} of the "
+                 f"design's {s['design_samples']} samples ran, {p['shards_used']} of {p['shards']} shards; "
+                 "`taichi-wear campaign SPEC --resume` runs the rest.\n")
     if r["warnings"]:
         L.append("## Warnings\n")
         L += [f"- **{w}**" for w in r["warnings"]]
