@@ -310,9 +310,9 @@ def integrator(real_name: str = "f64"):
         """Add one end of recorded step ``r`` of sample ``b`` (``record_values`` ``rec``) with
         quadrature weight ``w`` [s] to the statistics, the DTE Fourier sums (cos, sin of the
         mesh phase: cs1, sn1) and the work integrals: the trapezoid rule over every step, its
-        start (``node``, which also gives min, max and the series) and its end each with half
-        the step (``node`` 1, 0: the end).  Steps end on the contact events (``DynamicsProblem.run``), so each step's
-        integrand is smooth and the rule second order whatever the jumps between steps.  The
+        start (``node`` 1, which also gives min, max and the series) and its end (``node`` 0)
+        each with half the step.  Steps end on the contact events (``DynamicsProblem.run``), so
+        each step's integrand is smooth and the rule second order whatever the jumps between steps.  The
         sums run about the first recorded value (``Stat.SHIFT``), so the std of a channel
         with a large mean does not cancel."""
         C = ti.static(channel_layout(N))
