@@ -706,8 +706,9 @@ def _precision_line(p: dict, budget: int) -> str:
                 f"({p.get('draws', 0)} independent draws, {budget} samples in the spec)")
     lo, hi = ("open" if v is None else f"{v:.5g}" for v in p["ci"])
     verdict = "reached" if p["reached"] else "not reached with every sample of the spec"
+    half = "an open interval" if p["half_width_percent"] is None else f"+-{p['half_width_percent']:.3g} %"
     return (f"precision {verdict}: {p['method'].replace('_', '-')} B10 {p['estimate']:.5g} [{lo}, {hi}] cycles, "
-            f"+-{p['half_width_percent']:.3g} % (target +-{p['target_percent']:g} %), {p['draws']} independent draws, "
+            f"{half} (target +-{p['target_percent']:g} %), {p['draws']} independent draws, "
             f"{p['shards_used']} of {p['shards']} shards")
 
 

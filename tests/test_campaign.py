@@ -618,3 +618,14 @@ def test_precision_check_uses_the_independent_draws_and_shrinks_as_one_over_root
     # Saltelli over one input: 3072 = 1024 x (2 + 1) rows, of which A and B (the first 2048) are draws
     salt = parse_spec(tomllib.loads(text.replace("samples = 6", "samples = 3072").replace('"lhs"', '"saltelli"')))
     assert b10_precision(frame(3072), salt)["draws"] == 2048
+
+
+def test_precision_line_of_an_open_interval():
+    """The campaign's closing line when the B10 interval stays open (a Kaplan-Meier B10 without a
+    lower bound, the manifest's half-width null) says so instead of failing."""
+    from taichi_wear.cli import _precision_line
+
+    p = {"target_percent": 1.0, "reached": False, "method": "kaplan_meier", "estimate": 4.1e4, "ci": [None, 5e4],
+         "half_width_percent": None, "draws": 20, "shards_used": 10, "shards": 10}
+    line = _precision_line(p, 20)
+    assert "open interval" in line and "[open, 50000]" in line and "not reached" in line
