@@ -9,6 +9,7 @@ import signal
 import subprocess
 import sys
 import time
+import tomllib
 
 import numpy as np
 import pandas as pd
@@ -525,3 +526,37 @@ def test_a_weighed_mass_loss_calibrates_k_honestly(tmp_path):
     assert m["n"] == 50
     assert 0.80 <= m["coverage"] <= 0.97, m["coverage"]
     assert m["width_ratio_min"] > 1.0  # a weighing always adds information
+
+
+def test_the_posterior_of_k_is_written_as_a_campaign_input(prior_run, tmp_path):
+    """posterior_k.toml (the calibration chain, docs/model.md section 15): the posterior of k as
+    a spec's [inputs] table that another campaign takes as it is.  Its lognormal is the weighted
+    moments of ln k over the posterior rows (recomputed here from posterior.parquet), it carries
+    the posterior's median to within the spread of ln k's weighted quantiles (a near-lognormal
+    posterior: the median of ln k and its mean differ by a fraction of sigma), and a campaign
+    with it draws k with that median."""
+    from taichi_wear.campaign.design import build_design
+    from taichi_wear.campaign.spec import parse_spec
+    from .test_campaign import SMALL
+
+    root, m = prior_run
+    d = root / "out" / "prior.obs"
+    table = tomllib.loads((d / "posterior_k.toml").read_text())["inputs"]["wear_coefficient_m2_per_N"]
+    post = pd.read_parquet(d / "posterior.parquet")
+    w = post["weight"].to_numpy() / post["weight"].sum()
+    ln = np.log(post["wear_coefficient_m2_per_N"].to_numpy())
+    mu = np.sum(w * ln)
+    assert table["distribution"] == "lognormal"
+    assert table["median"] == pytest.approx(np.exp(mu), rel=1e-12)
+    assert table["sigma"] == pytest.approx(np.sqrt(np.sum(w * (ln - mu) ** 2)), rel=1e-12)
+    assert m["posterior_k"]["median"] == table["median"] and m["posterior_k"]["file"] == "posterior_k.toml"
+    med = m["inputs"]["wear_coefficient_m2_per_N"]["posterior"]["median"]
+    assert abs(np.log(table["median"] / med)) < 0.25 * table["sigma"]
+    # another campaign takes the table as it is: its drawn k has the posterior's median (2000 LHS
+    # draws: the median of ln k is within 0.05 sigma of the lognormal's)
+    text = SMALL.format(batch=2, sampling="lhs").replace("samples = 6", "samples = 2000")
+    text = text.replace('distribution = "empirical"\nvalues = [2.74e-15, 1.67e-15, 1.19e-15]',
+                        (d / "posterior_k.toml").read_text().split("[inputs.wear_coefficient_m2_per_N]\n")[1])
+    spec = parse_spec(tomllib.loads(text))
+    k = build_design(spec)["wear_coefficient_m2_per_N"].to_numpy()
+    assert abs(np.median(np.log(k)) - np.log(table["median"])) < 0.05 * table["sigma"]

@@ -106,6 +106,26 @@ def summary(x: np.ndarray, w: np.ndarray, confidence: float = CONFIDENCE) -> dic
             "interval": [float(lo), float(hi)]}
 
 
+def lognormal_of(x: np.ndarray, w: np.ndarray, confidence: float = CONFIDENCE) -> dict:
+    """The lognormal of a weighted positive sample by its weighted moments of ln x (the weighted
+    maximum-likelihood lognormal): ``median`` = exp(mean ln x), ``sigma`` = std of ln x, and the
+    check of the fit, the sample's central interval beside the lognormal's
+    (``interval``, ``fitted_interval``), so that a user sees where the posterior is not lognormal."""
+    from scipy import stats
+
+    x, w = np.asarray(x, dtype=float), np.asarray(w, dtype=float) / np.sum(w)
+    if np.any(x <= 0):
+        raise ValueError("a lognormal needs positive values")
+    ln = np.log(x)
+    mu = float(np.sum(w * ln))
+    sigma = float(np.sqrt(np.sum(w * (ln - mu) ** 2)))
+    a = (1 - confidence) / 2
+    lo, hi = weighted_quantile(x, w, [a, 1 - a])
+    fit = stats.lognorm(s=sigma, scale=np.exp(mu)) if sigma > 0 else None
+    fitted = [float(fit.ppf(a)), float(fit.ppf(1 - a))] if fit is not None else [float(np.exp(mu))] * 2
+    return {"median": float(np.exp(mu)), "sigma": sigma, "interval": [float(lo), float(hi)], "fitted_interval": fitted}
+
+
 def remaining_life(life_cycles, censored, w, alive_at_cycles: float, cycle_limit: float, hours_per_cycle: float,
                    n_eff: float, confidence: float = CONFIDENCE) -> dict:
     """The distribution of the life that remains after ``alive_at_cycles``, conditional on

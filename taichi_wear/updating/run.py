@@ -232,6 +232,18 @@ class Update:
                              zip(particles["source"], particles["source_sample_id"])])
         return expand(particles, weights, stratified_k(cond, grid), self.spec.life.cycle_limit)
 
+    def _write_posterior_k(self, post: pd.DataFrame) -> dict:
+        """Write ``posterior_k.toml`` (:func:`posterior_k_toml`) from the posterior rows; returns
+        the fit and the file's name for the manifest."""
+        from .. import __version__
+        from ..io import atomic_path
+        from .likelihood import lognormal_of
+
+        fit = lognormal_of(post[K].to_numpy(dtype=float), post["weight"].to_numpy(dtype=float))
+        with atomic_path(self.rs.dir / POSTERIOR_K_FILE) as tmp:
+            tmp.write_text(posterior_k_toml(fit, self.rs.dir.name, __version__))
+        return {"file": POSTERIOR_K_FILE, "distribution": "lognormal", **fit}
+
     def execute(self, arch: str = "cpu", progress=None, report=None) -> dict:
         """Refine (running rounds, or reading those already finished), then write the
         posterior and the manifest."""
@@ -278,6 +290,8 @@ class Update:
         }
         write_parquet(pw, self.rs.dir / "prior_weights.parquet", {"taichi_wear_update": self.record})
         write_parquet(post, self.rs.dir / "posterior.parquet", {"taichi_wear_update": self.record})
+        if K in moved:  # the calibrated k, as a campaign input another spec takes as it is
+            result["posterior_k"] = self._write_posterior_k(post)
         manifest = {"kind": "posterior", "name": self.rs.dir.name, "status": "complete", **self.record,
                     "versions": versions(), "arch": arch, "wall_s": time.perf_counter() - t0,
                     "confidence": CONFIDENCE, "hours_per_cycle": hpc, "cycle_limit": limit,
@@ -287,6 +301,25 @@ class Update:
         with atomic_path(self.rs.dir / "manifest.json") as tmp:
             tmp.write_text(json.dumps(manifest, indent=2, allow_nan=False))
         return manifest | {"directory": str(self.rs.dir)}
+
+
+POSTERIOR_K_FILE = "posterior_k.toml"
+
+
+def posterior_k_toml(fit: dict, name: str, version: str) -> str:
+    """The text of ``posterior_k.toml``: the posterior of the wear coefficient as the
+    ``[inputs.wear_coefficient_m2_per_N]`` table of a campaign spec (a lognormal, by
+    :func:`taichi_wear.updating.likelihood.lognormal_of`), with the check of the fit in its
+    comments.  The calibration chain (docs/model.md section 15): weigh or measure one gear set,
+    update, and run another campaign with this k."""
+    lo, hi = fit["interval"]
+    flo, fhi = fit["fitted_interval"]
+    head = (f"# The posterior of the wear coefficient of update {name} (taichi-wear {version}), as a campaign\n"
+            "# input: paste this table into a spec's [inputs] (it replaces the prior's). A lognormal by the\n"
+            "# weighted moments of ln k over the posterior particles; its 90 % interval\n"
+            f"# [{flo:.4g}, {fhi:.4g}] m^2/N beside the posterior's own [{lo:.4g}, {hi:.4g}] m^2/N.\n")
+    return head + to_toml({"inputs": {K: {"distribution": "lognormal", "median": fit["median"],
+                                          "sigma": fit["sigma"]}}})
 
 
 def _complete(directory: Path, res: dict) -> bool:
