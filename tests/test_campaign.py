@@ -19,6 +19,16 @@ from taichi_wear.cli import app
 
 runner = CliRunner()
 
+# the coarse resolution of the test campaigns: one compiled kernel variant that every test spec
+# shares (each new variant costs about a minute of compile in a cold CI run)
+COARSE_SIMULATION = """[simulation]
+steps_per_period = 128
+first_settle_periods = 10
+settle_periods = 2
+record_periods = 2
+max_increment_m = 1e-6
+"""
+
 SMALL = """
 name = "small"
 samples = 6
@@ -36,13 +46,7 @@ high = 0.2
 [life]
 wear_limit_m = 2e-6
 cycle_limit = 3e4
-[simulation]
-steps_per_period = 128
-first_settle_periods = 10
-settle_periods = 2
-record_periods = 2
-max_increment_m = 1e-6
-[outputs]
+""" + COARSE_SIMULATION + """[outputs]
 milestones = [1e4]
 [execution]
 histories_per_shard = {batch}

@@ -18,6 +18,8 @@ from taichi_wear.deviation import flank_grid
 from taichi_wear.gearset import load_gearset
 from taichi_wear.layouts import FilmContact, FilmStat, PairContact, WearIntegral
 from taichi_wear.stage import SampleInputs, Stage
+
+from .test_campaign import COARSE_SIMULATION
 from taichi_wear.wear import archard
 from taichi_wear.wear import lubrication as lub
 from taichi_wear.wear.kernels import pair_integrals
@@ -255,13 +257,7 @@ sigma = 0.2
 [life]
 wear_limit_m = 2e-6
 cycle_limit = 1e6
-[simulation]
-steps_per_period = 128
-first_settle_periods = 10
-settle_periods = 2
-record_periods = 2
-max_increment_m = 1e-6
-[outputs]
+""" + COARSE_SIMULATION + """[outputs]
 milestones = [1e4]
 [execution]
 histories_per_shard = 4
