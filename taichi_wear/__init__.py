@@ -4,4 +4,4 @@ Implements Chen, Dong & Min, "Study on the Coupling Relationship between Wear an
 in Planetary Gear Systems", Machines 11 (2023) 986, doi:10.3390/machines11110986.
 """
 
-__version__ = "0.8.0"
+__version__ = "0.9.0"

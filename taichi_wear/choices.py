@@ -2,7 +2,7 @@
 library's checks and the command line's options (enums) are all built from these."""
 
 WEAR_MODELS = ("improved", "classic", "integral")  # wear.laws.WEAR_LAWS: paper Eq. 17 / peak pressure / int p v dt
-STAGE_UPDATES = ("ab2", "euler")                  # coupled.loop.stage_rate: wear across a stage
+STAGE_UPDATES = ("relax", "ab2", "euler")         # coupled.loop.stage_rate, relaxed_stage_rate: wear across a stage
 PRECISIONS = ("f64", "f32")                       # floating-point type of the dynamics kernel
 ARCHES = ("cpu", "cuda", "vulkan")                # Taichi backends (backend.init)
 SAMPLING = ("random", "lhs", "sobol", "saltelli")  # campaign.design.unit_samples

@@ -380,6 +380,48 @@ def test_ab2_stage_update_is_second_order():
     assert stage_rate(r1, None, dN, None) is r1
 
 
+def test_relaxed_stage_update_integrates_a_linear_self_relief_exactly():
+    """A flank point whose rate falls linearly with its own depth, de/dlam = a - c e (the stiff
+    self-relief of docs/model.md section 5), is integrated exactly by the relaxed update at any
+    stage length once the last stage gave the secant; AB2 overshoots it and, at c dN > 1,
+    oscillates.  Where the rate rose the update is AB2's; it is never negative."""
+    from taichi_wear.coupled.loop import relaxed_stage_rate, stage_rate
+
+    a, c = 2.0, 0.5  # rate [m per unit lam] at e = 0 and its fall per metre of own wear [1 / unit lam]
+    exact = lambda lam: a / c * (1.0 - np.exp(-c * lam))  # e(lam) from e(0) = 0
+    rate_at = lambda e: np.full((1, 4, 3), a - c * e)
+    for dN in (0.1, 1.0, 3.0):  # c dN from 0.05 to 1.5: the longest is past AB2's stability limit
+        e, lam, prev, dN_prev, step = 0.0, 0.0, None, None, None
+        e_ab2, prev_ab2 = 0.0, None
+        for i in range(12):
+            r = rate_at(e)
+            if prev is None:  # the first stage: exact from the exact state, as the loop has no secant yet
+                e_new = exact(dN)
+            else:
+                e_new = e + dN * relaxed_stage_rate(r, prev, np.array([dN]), np.array([dN_prev]), step)[0, 0, 0]
+            r_ab2 = rate_at(e_ab2)
+            e_ab2_new = exact(dN) if prev_ab2 is None else \
+                e_ab2 + dN * stage_rate(r_ab2, prev_ab2, np.array([dN]), np.array([dN]))[0, 0, 0]
+            prev, dN_prev, step = r, dN, np.full((1, 4, 3), e_new - e)
+            prev_ab2, e, e_ab2, lam = r_ab2, e_new, e_ab2_new, lam + dN
+            # rounding only: the secant of a linear rate is its slope, phi(z) evaluated by expm1
+            assert abs(e - exact(lam)) <= 1e-13 * a / c, (dN, i)
+        if dN == 3.0:
+            assert abs(e_ab2 - exact(lam)) > 0.1 * a / c  # AB2 at c dN = 1.5 is far off (unstable)
+    # a rising rate: the AB2 extrapolation itself
+    r0, r1 = np.full((1, 4, 3), 1.5), np.full((1, 4, 3), 2.0)
+    dN, dN_prev, step = np.array([60.0]), np.array([100.0]), np.full((1, 4, 3), 175.0)
+    assert np.array_equal(relaxed_stage_rate(r1, r0, dN, dN_prev, step), stage_rate(r1, r0, dN, dN_prev))
+    # a point that did not wear over the last stage has no secant: AB2 as well
+    falling = relaxed_stage_rate(r0, r1, dN, dN_prev, np.zeros((1, 4, 3)))
+    assert np.array_equal(falling, stage_rate(r0, r1, dN, dN_prev))
+    # never negative, however steep the fall: the mean of a decaying exponential
+    steep = relaxed_stage_rate(np.full((1, 4, 3), 1e-3), np.full((1, 4, 3), 5.0), np.array([1e4]), dN_prev,
+                               np.full((1, 4, 3), 1e-9))
+    assert np.all(steep > 0) and np.all(steep <= 1e-3)
+    assert relaxed_stage_rate(r1, None, dN, None, None) is r1
+
+
 def test_planet_0_stands_for_every_planet_in_a_symmetric_set():
     """Cyclic symmetry (docs/model.md section 10): in the steady response every planet's two
     meshes put on the sun's, the ring's and the planet flanks what planet 0's put there, so

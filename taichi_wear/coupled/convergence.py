@@ -104,7 +104,7 @@ def convergence_study(stage, base: WearSettings | None = None, reference: WearSe
            "base": _settings_dict(base), "life_base": ref["life"].tolist(), "rows": []}
     for name, r in runs.items():
         row = {"setting": name, "wall_s": r["wall_s"], "cost_vs_base": r["wall_s"] / ref["wall_s"], "stages": r["stages"],
-               "censored": r["censored"]}
+               "censored": r["censored"], "life": r["life"].tolist()}
         if name != "base":
             row.update(_compare(ref, r))
         out["rows"].append(row)

@@ -46,6 +46,37 @@ def stage_rate(rate, prev_rate, dN, dN_prev):
     return np.maximum(rate + 0.5 * reach[col] * slope, 0.0)
 
 
+def relaxed_stage_rate(rate, prev_rate, dN, dN_prev, prev_step):
+    """The mean wear rate over a stage of length dN, second order in it like :func:`stage_rate`,
+    with each flank point's self-relief integrated exactly (``stage_update = "relax"``,
+    docs/model.md section 6).
+
+    Wear at a point takes load off it, so its rate falls with its own depth e: near the start
+    of the sun's active profile, where the life ends, 1-2 um is a third to half of the entering
+    pair's mesh deflection (about 3.5 um at the paper's 100 N m).  That is a stiff, stable mode, and an explicit
+    extrapolation overshoots it once the stage is long against it: at 2 um stages the AB2
+    depths at the worst point alternate 1.9, 1.4, 1.8, 1.4 um and life moves 2.2 % (docs/model.md
+    section 10).  Where a point's rate fell over the last stage, its rate is taken as linear in
+    its own depth, r(e) = r_n + s (e - e_n), with the secant s = (r_n - r_(n-1)) / (e_n - e_(n-1))
+    [1 / unit lam] of the last stage (``prev_step`` = e_n - e_(n-1) [m], same shape as ``rate``).
+    de/dlam = r(e) then has the exact solution e_n + r_n (exp(s dN) - 1) / s, so the mean rate is
+    r_n phi(s dN), phi(z) = (e^z - 1) / z: exact for a linear relaxation at any stage length,
+    never negative, and r_n (1 + s dN / 2 + O(dN^2)), which is the AB2 rate to second order
+    (exponential Euler with a secant Jacobian; Hochbruck & Ostermann, Acta Numerica 19 (2010)
+    209, section 2; docs/model.md section 6).  Where the rate rose, or the point did not wear, the AB2 rate is taken.  As
+    there, the exponent reaches at most two previous stage lengths ahead."""
+    linear = stage_rate(rate, prev_rate, dN, dN_prev)
+    if prev_rate is None:
+        return linear
+    col = (slice(None),) + (None,) * (rate.ndim - 1)  # a per-sample [B] against [B, ...]
+    reach = np.minimum(dN, 2.0 * dN_prev)[col]
+    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
+        z = np.where((prev_step > 0) & (rate < prev_rate), (rate - prev_rate) / prev_step * reach, 0.0)
+    z = np.clip(np.nan_to_num(z, nan=0.0), -1e3, 0.0)  # phi(-1e3) = 1e-3: a rate that falls away
+    relax = z < 0
+    return np.where(relax, rate * np.expm1(z) / np.where(relax, z, 1.0), linear)
+
+
 def _stage_row(res, tables, geo, n_planets, force_N) -> dict:
     """Stage summary of every sample: stiffness, DTE, velocity, load sharing, ratio, harmonics;
     with a table per planet (``MeshTables.planets``) the stiffness statistics over all planets'
@@ -219,7 +250,8 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
     mode = np.full(B, "", dtype=object)
     diverged = np.zeros(B, dtype=bool)
     dte0 = None
-    prev_rate, dL_prev = None, None  # the last stage's wear rate and length (stage_update = "ab2")
+    # the last stage's wear rate, length and wear increment [m] (stage_update "ab2" and "relax")
+    prev_rate, dL_prev, prev_step = None, None, None
     # the wear integrals of planet 0 alone where they stand for all (DynamicsProblem.run, one_planet)
     one_planet = st.one_planet_integrals and P == 1 and stage_model_symmetric(stage)
     law = wear_law(st.wear_model)  # its integrals, per-pass rule and k-linearity (wear/laws.py)
@@ -320,15 +352,23 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
         dL = np.minimum(dL, end - lam)
         for cut in cuts:  # land exactly on the next milestone
             dL = np.where(lam < cut * (1 - 1e-12), np.minimum(dL, cut - lam), dL)
-        ab2 = st.stage_update == "ab2" and prev_rate is not None
-        r_stage = stage_rate(rate, prev_rate, dL, dL_prev) if ab2 else rate
+        ab2 = st.stage_update != "euler" and prev_rate is not None
+
+        def mean_rate(length):  # the stage's mean rate over ``length`` [lam]
+            if not ab2:
+                return rate
+            if st.stage_update == "relax":
+                return relaxed_stage_rate(rate, prev_rate, length, dL_prev, prev_step)
+            return stage_rate(rate, prev_rate, length, dL_prev)
+
+        r_stage = mean_rate(dL)
         for _ in range(2 if ab2 else 1):  # the stage rate depends on the stage length: one fixed-point pass
             with np.errstate(divide="ignore", invalid="ignore"):
                 to_lim = np.where(r_stage > 0, (limits[None, None, :, None] - wear) / r_stage, np.inf)  # [B, P, 4, n]
             to_flank = to_lim.min(-1).reshape(B, -1)  # [B, P x 4], planet-major
             to_limit = to_flank.min(-1)
             if ab2:
-                r_stage = stage_rate(rate, prev_rate, np.minimum(dL, to_limit), dL_prev)
+                r_stage = mean_rate(np.minimum(dL, to_limit))
         hit = active & (to_limit <= dL)
         first = np.argmin(to_flank, axis=-1)
         for b in np.nonzero(hit)[0]:
@@ -337,8 +377,8 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
         dL = np.minimum(dL, to_limit)
         dL = np.where(active, np.maximum(dL, 0.0), 0.0)
         moved = active.copy()  # these need the dynamics of their new wear state
-        prev_rate, dL_prev = rate, dL
         step = r_stage * dL[:, None, None, None]
+        prev_rate, dL_prev, prev_step = rate, dL, step
         capped = np.minimum(wear + step, np.maximum(limits[None, None, :, None], wear))
         wear = np.where(hit[:, None, None, None], capped, wear + step)
         lam = lam + dL

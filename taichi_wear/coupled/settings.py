@@ -43,6 +43,10 @@ COUPLED_STEPS_PER_PERIOD = 512
 # ... and in the settling periods, whose state only starts the recorded ones: 256 move life by <= 0.007 %
 # against 512 (128 by up to 0.094 %), at half the cost of a settling period (docs/model.md section 10)
 SETTLE_STEPS_PER_PERIOD = 256
+# the stage length of the dry law with the relaxed stage update: 1.5 um stages move life by <= 0.087 % against
+# 0.75 um and lie within 0.089 % of the reference, in 8 stages against the 11 of 1 um AB2 stages (docs/model.md
+# section 10); 2 um moved life by 0.33 % (AB2: 2.2 %, oscillating)
+MAX_INCREMENT_M = 1.5e-6
 
 # the physical range of each numeric setting (limits.py), for the options made from the fields
 RANGES = {
@@ -67,7 +71,7 @@ class Resolution:
     wear_model: Literal[WEAR_MODELS] = Field(
         "improved", description="improved (paper Eq. 22), classic (peak pressure) or integral (k p |v| dt).")
     max_increment_m: _ranged("max_increment_m") = Field(
-        1e-6, description="Stage length: largest wear increment of any flank point per stage [m].")
+        MAX_INCREMENT_M, description="Stage length: largest wear increment of any flank point per stage [m].")
     # in oil the wear rate follows the film, which the wear changes: 1 um stages move life by 0.15-0.46 %
     # when halved at lambda_min 0.25-2, 0.5 um by < 0.1 % (docs/model.md section 14)
     lubricated_max_increment_m: _ranged("lubricated_max_increment_m") = Field(
@@ -87,7 +91,8 @@ class Resolution:
         SETTLE_STEPS_PER_PERIOD, description="RK4 steps per settling mesh period (at most steps_per_period; the "
                                              "settled state only starts the recorded periods).")
     stage_update: Literal[STAGE_UPDATES] = Field(
-        "ab2", description="Wear across a stage: ab2 (Adams-Bashforth 2, second order) or euler.")
+        "relax", description="Wear across a stage: relax (second order, each flank point's self-relief integrated "
+                             "exactly), ab2 (Adams-Bashforth 2, second order) or euler.")
 
 
 @dataclass(frozen=True, config=_CONFIG)
