@@ -365,6 +365,34 @@ def test_contact_average_holds_to_the_exact_segment_integral():
                            contact_averaged_deviation_exact_m(lin, grid, rho, h[:1]), rtol=1e-12, atol=0)
 
 
+def test_the_pressure_strip_is_the_area_under_the_half_disc():
+    """func_half_disc_strip(u1, u2) = int_u1^u2 sqrt(1 - x^2) dx against the closed form
+    A(u2) - A(u1), A(u) = (u sqrt(1 - u^2) + asin u) / 2, at strips of every place in the zone
+    and widths from 1e-4 to half the half-width, on both sides of its series threshold (an angle
+    of 0.05).  Tolerance: rounding, a few ulp of the strip; the closed form's own cancellation
+    for a narrow strip is covered by an absolute term of 1e-15 of the half disc's area."""
+    from taichi_wear.backend import ensure_init, ti
+    from taichi_wear.wear.kernels import func_half_disc_strip
+
+    ensure_init()
+
+    @ti.kernel
+    def strips(u: ti.types.ndarray(dtype=ti.f64, ndim=2), out: ti.types.ndarray(dtype=ti.f64, ndim=1)):
+        for i in range(u.shape[0]):
+            out[i] = func_half_disc_strip(u[i, 0], u[i, 1])
+
+    rng = np.random.default_rng(5)
+    centre = rng.uniform(-1, 1, 20000)
+    # the kernel's strips are one interval's sweep (0.08 of the half-width at 512 steps); a strip
+    # near the whole disc is ill-conditioned in the one-arcsine form (asin near 1)
+    width = 10.0 ** rng.uniform(-4, np.log10(0.5), centre.size)
+    u = np.clip(np.stack([centre - width / 2, centre + width / 2], 1), -1, 1)
+    got = np.zeros(len(u))
+    strips(np.ascontiguousarray(u), got)
+    A = lambda v: 0.5 * (v * np.sqrt(1 - v * v) + np.arcsin(v))
+    assert np.allclose(got, A(u[:, 1]) - A(u[:, 0]), rtol=1e-13, atol=1e-15 * np.pi / 2)
+
+
 def test_ab2_stage_update_is_second_order():
     """The stage rate extrapolates the last two rates linearly: exact for a rate linear in
     cycles (the mean over the stage is the rate at its midpoint), bounded, never negative."""
