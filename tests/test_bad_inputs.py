@@ -439,6 +439,8 @@ def test_a_refinement_of_the_convergence_study_out_of_range_is_refused_before_an
     assert len(refinements(WearSettings())) == 7
     line = one_line(runner.invoke(app, ["converge", "--steps", "8192", "--json"]))
     assert "steps_per_period = 16384" in line and "refinement" in line, line
+    r = runner.invoke(app, ["converge", "--wear-limit", "2e-3", "--json"])  # the study's own wear limit, ranged
+    assert r.exit_code == 2 and "--wear-limit" in one_line(r), r.output
 
 
 def test_a_derived_k_free_horizon_out_of_range_is_refused_before_anything_is_written(tmp_path):

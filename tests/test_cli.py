@@ -109,7 +109,7 @@ def test_converge_json_at_tiny_settings():
     r = runner.invoke(app, ["converge", *CONVERGE, "--json"])
     assert r.exit_code == 0, r.output
     c = json.loads(r.stdout)
-    assert c["samples"] == 5 and c["wear_limit_m"] == 8e-6
+    assert c["samples"] == 5 and c["wear_limit_m"] == 8e-6  # the default campaign's (--wear-limit)
     assert c["base"]["n_profile"] == 11 and c["base"]["steps_per_period"] == 128
     assert c["base"]["max_increment_m"] == 4e-6
     life = np.array(c["life_base"], dtype=float)
@@ -123,6 +123,7 @@ def test_converge_json_at_tiny_settings():
     assert rows["base"]["cost_vs_base"] == 1.0
     for name, row in rows.items():
         assert row["censored"] == 0 and row["stages"] >= 2 and row["wall_s"] > 0
+        assert len(row["life"]) == 5 and np.allclose(row["life"], life, rtol=0.5), name  # each run's own lives
         if name != "base":
             for key in ("life_max", "profile_max", "dte_sp_std_max"):
                 assert math.isfinite(row[key]) and row[key] >= 0, (name, key)

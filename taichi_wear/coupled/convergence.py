@@ -20,11 +20,11 @@ import numpy as np
 
 from .history import stages_frame
 from .loop import run_coupled
-from .settings import WearSettings, settling_steps
+from .settings import CONVERGENCE_WEAR_LIMIT_M, WearSettings, settling_steps
 
 STUDY_FRICTION = (0.05, 0.10, 0.15, 0.20, 0.30)
 STUDY_WEAR_COEFFICIENT_M2_PER_N = 2e-15  # any value: life x k is the same (section 12)
-WEAR_LIMIT_M = 8e-6       # the default campaign's limit
+WEAR_LIMIT_M = CONVERGENCE_WEAR_LIMIT_M  # the default campaign's limit, 8 um
 CYCLE_LIMIT = 1e9         # every study sample reaches the limit (in oil at lambda ~ 2 lives reach ~500 x the dry, section 14)
 
 
@@ -91,16 +91,18 @@ def _compare(ref: dict, run: dict) -> dict:
             "profile_max": float(np.nanmax(prof)), "dte_sp_std_max": float(np.nanmax(np.abs(run["dte_sp_std"] / ref["dte_sp_std"] - 1)))}
 
 
-def convergence_study(stage, base: WearSettings | None = None, reference: WearSettings | None = None) -> dict:
+def convergence_study(stage, base: WearSettings | None = None, reference: WearSettings | None = None,
+                      wear_limit_m: float = WEAR_LIMIT_M) -> dict:
     """Refine every setting of ``base`` alone and together; with ``reference`` (a converged
-    base) also compare the base's answers to it."""
+    base) also compare the base's answers to it; the lives to ``wear_limit_m`` [m] (the default
+    campaign's 8 um unless given: a shorter limit is reached in fewer stages)."""
     base = base or WearSettings()
-    base = replace(base, wear_limit_m=WEAR_LIMIT_M, cycle_limit=CYCLE_LIMIT)
+    base = replace(base, wear_limit_m=wear_limit_m, cycle_limit=CYCLE_LIMIT)
     inputs = study_inputs(stage.gearset)
     run_coupled(stage, inputs, replace(base, cycle_limit=1.0, max_stages=1))  # compile outside the timings
     runs = {name: _run(stage, inputs, s) for name, s in refinements(base).items()}
     ref = runs["base"]
-    out = {"samples": int(len(ref["life"])), "wear_limit_m": WEAR_LIMIT_M, "cycle_limit": CYCLE_LIMIT,
+    out = {"samples": int(len(ref["life"])), "wear_limit_m": wear_limit_m, "cycle_limit": CYCLE_LIMIT,
            "base": _settings_dict(base), "life_base": ref["life"].tolist(), "rows": []}
     for name, r in runs.items():
         row = {"setting": name, "wall_s": r["wall_s"], "cost_vs_base": r["wall_s"] / ref["wall_s"], "stages": r["stages"],
@@ -109,7 +111,7 @@ def convergence_study(stage, base: WearSettings | None = None, reference: WearSe
             row.update(_compare(ref, r))
         out["rows"].append(row)
     if reference is not None:
-        reference = replace(reference, wear_limit_m=WEAR_LIMIT_M, cycle_limit=CYCLE_LIMIT)
+        reference = replace(reference, wear_limit_m=wear_limit_m, cycle_limit=CYCLE_LIMIT)
         conv = _run(stage, inputs, reference)
         out["reference"] = {"settings": _settings_dict(reference), "wall_s": conv["wall_s"],
                             "life": conv["life"].tolist(), **_compare(conv, ref)}

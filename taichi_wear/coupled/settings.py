@@ -47,6 +47,9 @@ SETTLE_STEPS_PER_PERIOD = 256
 # 0.75 um and lie within 0.089 % of the reference, in 8 stages against the 11 of 1 um AB2 stages (docs/model.md
 # section 10); 2 um moved life by 0.33 % (AB2: 2.2 %, oscillating)
 MAX_INCREMENT_M = 1.5e-6
+# the wear limit of the convergence study (coupled/convergence.py, `taichi-wear converge --wear-limit`): the
+# default campaign's
+CONVERGENCE_WEAR_LIMIT_M = 8e-6
 
 # the physical range of each numeric setting (limits.py), for the options made from the fields
 RANGES = {
