@@ -592,10 +592,10 @@ def converge(
     stage_update: StageUpdate = _setting("stage_update", "--stage-update"),
     reference: bool = typer.Option(False, help="Also run the reference: 4x the points, 4x the steps, a quarter "
                                                "of the stage (minutes)."),
-    wear_limit_m: float = typer.Option(CONVERGENCE_WEAR_LIMIT_M, "--wear-limit",
-                                       help="The lives' wear limit [m] (the default campaign's): a shorter limit "
-                                            "is reached in fewer stages.",
-                                       callback=ranged(_SETTING_RANGES["wear_limit_m"])),
+    study_wear_limit_m: float = typer.Option(CONVERGENCE_WEAR_LIMIT_M, "--wear-limit",
+                                             help="The lives' wear limit [m] (the default campaign's): a shorter "
+                                                  "limit is reached in fewer stages.",
+                                             callback=ranged(_SETTING_RANGES["wear_limit_m"])),
     as_json: bool = JSON_OPT,
 ):
     """Convergence study of the coupled loop's resolution settings.
@@ -623,7 +623,7 @@ def converge(
     except ValidationError as exc:
         e = translate(exc, root="settings")
         raise SpecError(e.key, e.value, f"a refinement of the study's base: {e.reason}") from None
-    res = convergence_study(stage, base, ref, wear_limit_m)
+    res = convergence_study(stage, base, ref, study_wear_limit_m)
     if as_json:
         sys.stdout.write(json.dumps(res) + "\n")
         return
