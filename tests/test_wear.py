@@ -410,18 +410,21 @@ def test_ab2_stage_update_is_second_order():
 
 def test_relaxed_stage_update_integrates_a_linear_self_relief_exactly():
     """A flank point whose rate falls linearly with its own depth, de/dlam = a - c e (the stiff
-    self-relief of docs/model.md section 5), is integrated exactly by the relaxed update at any
-    stage length once the last stage gave the secant; AB2 overshoots it and, at c dN > 1,
-    oscillates.  Where the rate rose the update is AB2's; it is never negative."""
+    self-relief of docs/model.md section 6), is integrated exactly by the relaxed update at any
+    sequence of stage lengths, a stage five times the last included, once the last stage gave
+    the secant; AB2 overshoots it and, at c dN > 1, oscillates.  Where the rate rose the update
+    is AB2's; it is never negative."""
     from taichi_wear.coupled.loop import relaxed_stage_rate, stage_rate
 
     a, c = 2.0, 0.5  # rate [m per unit lam] at e = 0 and its fall per metre of own wear [1 / unit lam]
     exact = lambda lam: a / c * (1.0 - np.exp(-c * lam))  # e(lam) from e(0) = 0
     rate_at = lambda e: np.full((1, 4, 3), a - c * e)
-    for dN in (0.1, 1.0, 3.0):  # c dN from 0.05 to 1.5: the longest is past AB2's stability limit
+    sequences = {"short": [0.1] * 12, "long": [3.0] * 12,  # c dN 0.05 and 1.5 (past AB2's stability limit)
+                 "varying": [0.3, 1.0, 0.4, 2.5, 0.2, 1.0, 4.0, 0.5, 3.0]}  # 0.2 -> 1.0 and 0.5 -> 3.0: past 2x
+    for name, lengths in sequences.items():
         e, lam, prev, dN_prev, step = 0.0, 0.0, None, None, None
         e_ab2, prev_ab2 = 0.0, None
-        for i in range(12):
+        for i, dN in enumerate(lengths):
             r = rate_at(e)
             if prev is None:  # the first stage: exact from the exact state, as the loop has no secant yet
                 e_new = exact(dN)
@@ -429,12 +432,13 @@ def test_relaxed_stage_update_integrates_a_linear_self_relief_exactly():
                 e_new = e + dN * relaxed_stage_rate(r, prev, np.array([dN]), np.array([dN_prev]), step)[0, 0, 0]
             r_ab2 = rate_at(e_ab2)
             e_ab2_new = exact(dN) if prev_ab2 is None else \
-                e_ab2 + dN * stage_rate(r_ab2, prev_ab2, np.array([dN]), np.array([dN]))[0, 0, 0]
-            prev, dN_prev, step = r, dN, np.full((1, 4, 3), e_new - e)
-            prev_ab2, e, e_ab2, lam = r_ab2, e_new, e_ab2_new, lam + dN
-            # rounding only: the secant of a linear rate is its slope, phi(z) evaluated by expm1
-            assert abs(e - exact(lam)) <= 1e-13 * a / c, (dN, i)
-        if dN == 3.0:
+                e_ab2 + dN * stage_rate(r_ab2, prev_ab2, np.array([dN]), np.array([dN_prev]))[0, 0, 0]
+            prev, step = r, np.full((1, 4, 3), e_new - e)  # the loop's prev_step: the last stage's increment
+            prev_ab2, e, e_ab2, lam, dN_prev = r_ab2, e_new, e_ab2_new, lam + dN, dN
+            # rounding only: the secant of a linear rate is its slope (to ~1e-8 of it late in the
+            # long run, where it multiplies a rate of ~1e-7), phi(z) evaluated by expm1
+            assert abs(e - exact(lam)) <= 1e-13 * a / c, (name, i)
+        if name == "long":
             assert abs(e_ab2 - exact(lam)) > 0.1 * a / c  # AB2 at c dN = 1.5 is far off (unstable)
     # a rising rate: the AB2 extrapolation itself
     r0, r1 = np.full((1, 4, 3), 1.5), np.full((1, 4, 3), 2.0)
@@ -443,10 +447,13 @@ def test_relaxed_stage_update_integrates_a_linear_self_relief_exactly():
     # a point that did not wear over the last stage has no secant: AB2 as well
     falling = relaxed_stage_rate(r0, r1, dN, dN_prev, np.zeros((1, 4, 3)))
     assert np.array_equal(falling, stage_rate(r0, r1, dN, dN_prev))
-    # never negative, however steep the fall: the mean of a decaying exponential
+    # never negative, however steep the fall (z clipped at -1e3: a floor of 1e-3 of the stage-start
+    # rate, where the exact mean would be 1 / |z|, smaller still)
     steep = relaxed_stage_rate(np.full((1, 4, 3), 1e-3), np.full((1, 4, 3), 5.0), np.array([1e4]), dN_prev,
                                np.full((1, 4, 3), 1e-9))
     assert np.all(steep > 0) and np.all(steep <= 1e-3)
+    # a finished sample (dN = 0) keeps the stage-start rate, finite
+    assert np.array_equal(relaxed_stage_rate(r0, r1, np.array([0.0]), dN_prev, step), r0)
     assert relaxed_stage_rate(r1, None, dN, None, None) is r1
 
 

@@ -53,26 +53,30 @@ def relaxed_stage_rate(rate, prev_rate, dN, dN_prev, prev_step):
 
     Wear at a point takes load off it, so its rate falls with its own depth e: near the start
     of the sun's active profile, where the life ends, 1-2 um is a third to half of the entering
-    pair's mesh deflection (about 3.5 um at the paper's 100 N m).  That is a stiff, stable mode, and an explicit
-    extrapolation overshoots it once the stage is long against it: at 2 um stages the AB2
-    depths at the worst point alternate 1.9, 1.4, 1.8, 1.4 um and life moves 2.2 % (docs/model.md
-    section 10).  Where a point's rate fell over the last stage, its rate is taken as linear in
-    its own depth, r(e) = r_n + s (e - e_n), with the secant s = (r_n - r_(n-1)) / (e_n - e_(n-1))
-    [1 / unit lam] of the last stage (``prev_step`` = e_n - e_(n-1) [m], same shape as ``rate``).
-    de/dlam = r(e) then has the exact solution e_n + r_n (exp(s dN) - 1) / s, so the mean rate is
-    r_n phi(s dN), phi(z) = (e^z - 1) / z: exact for a linear relaxation at any stage length,
-    never negative, and r_n (1 + s dN / 2 + O(dN^2)), which is the AB2 rate to second order
-    (exponential Euler with a secant Jacobian; Hochbruck & Ostermann, Acta Numerica 19 (2010)
-    209, section 2; docs/model.md section 6).  Where the rate rose, or the point did not wear, the AB2 rate is taken.  As
-    there, the exponent reaches at most two previous stage lengths ahead."""
+    pair's mesh deflection (about 3.5 um at the paper's 100 N m).  That is a stiff, stable mode,
+    and an explicit extrapolation overshoots it once the stage is long against it: at 2 um AB2
+    stages the worst point's increments alternate 1.9, 1.4, 1.8, 1.4, 1.5 um and halving the
+    stage moves life by 2.2 % (docs/model.md section 10).  Where a point's rate fell over the
+    last stage, its rate is taken as linear in its own depth, r(e) = r_n + s (e - e_n), with the
+    secant s = (r_n - r_(n-1)) / (e_n - e_(n-1)) [1 / unit lam] of the last stage (``prev_step``
+    = e_n - e_(n-1) [m], same shape as ``rate``).  de/dlam = r(e) then has the exact solution
+    e_n + r_n (exp(s dN) - 1) / s, so the mean rate over the stage is r_n phi(s dN), phi(z) =
+    (e^z - 1) / z in (0, 1]: exact for a linear relaxation at any stage length, never negative,
+    and r_n (1 + s dN / 2 + O(dN^2)), which is the AB2 rate to second order (the exponential
+    Rosenbrock-Euler method, its Jacobian replaced by the secant; Hochbruck & Ostermann,
+    Exponential integrators, Acta Numerica 19 (2010) 209; docs/model.md section 6).  Unlike the
+    AB2 extrapolation its reach needs no cap: s is a change per metre of the point's own wear,
+    not per unit of time, so a short last stage does not steepen it, and phi is bounded.  Where
+    the rate rose, or the point did not wear, the AB2 rate is taken."""
     linear = stage_rate(rate, prev_rate, dN, dN_prev)
     if prev_rate is None:
         return linear
     col = (slice(None),) + (None,) * (rate.ndim - 1)  # a per-sample [B] against [B, ...]
-    reach = np.minimum(dN, 2.0 * dN_prev)[col]
     with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        z = np.where((prev_step > 0) & (rate < prev_rate), (rate - prev_rate) / prev_step * reach, 0.0)
-    z = np.clip(np.nan_to_num(z, nan=0.0), -1e3, 0.0)  # phi(-1e3) = 1e-3: a rate that falls away
+        z = np.where((prev_step > 0) & (rate < prev_rate), (rate - prev_rate) / prev_step * dN[col], 0.0)
+    # NaN (a finished sample, dN = 0, with an infinite secant) takes AB2; below -1e3 phi is 1 / |z|
+    # < 1e-3 and the clip only keeps expm1(z) / z finite: a floor on a rate that falls away
+    z = np.clip(np.nan_to_num(z, nan=0.0), -1e3, 0.0)
     relax = z < 0
     return np.where(relax, rate * np.expm1(z) / np.where(relax, z, 1.0), linear)
 

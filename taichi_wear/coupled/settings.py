@@ -43,9 +43,12 @@ COUPLED_STEPS_PER_PERIOD = 512
 # ... and in the settling periods, whose state only starts the recorded ones: 256 move life by <= 0.007 %
 # against 512 (128 by up to 0.094 %), at half the cost of a settling period (docs/model.md section 10)
 SETTLE_STEPS_PER_PERIOD = 256
-# the stage length of the dry law with the relaxed stage update: 1.5 um stages move life by <= 0.087 % against
+# the stage length of the dry law with the relaxed stage update: to the default campaign's 8 um wear limit,
+# 1.5 um stages move life by <= 0.087 % against
 # 0.75 um and lie within 0.089 % of the reference, in 8 stages against the 11 of 1 um AB2 stages (docs/model.md
-# section 10); 2 um moved life by 0.33 % (AB2: 2.2 %, oscillating)
+# section 10); 2 um moved life by 0.33 % (AB2: 2.2 %, oscillating).  Converged at that limit only: a shorter
+# limit is reached in fewer stages (3 um: 2.8 % at 1.5 um, 0.47 % with 1 um AB2), so a spec with another
+# limit runs `taichi-wear converge --wear-limit L` for its own stage
 MAX_INCREMENT_M = 1.5e-6
 # the wear limit of the convergence study (coupled/convergence.py, `taichi-wear converge --wear-limit`): the
 # default campaign's

@@ -4,7 +4,7 @@ statistics of a posterior (docs/model.md section 11).
 Each sample's stage rows are read at the observed cycles by the one reading rule of
 :mod:`taichi_wear.coupled.history` (the rule of the campaign's milestone columns too): linear
 in cycles between its stage starts, exact for the wear of a point, whose increment across a
-stage is linear in cycles (Euler and AB2 stage updates alike, docs/model.md section 7), and
+stage is linear in cycles (every stage update, relax, AB2 or Euler, applies one mean rate, docs/model.md section 6), and
 accurate to the stage length squared for the dynamic statistics.  A sample whose life ended before the
 gearbox was last known in service (``alive_at_cycles``), or that diverged, has likelihood
 zero: the gearbox that was measured was still running.
