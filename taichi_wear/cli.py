@@ -410,7 +410,7 @@ def bench(
 from .coupled.settings import RANGES as _SETTING_RANGES  # noqa: E402  (the settings of a coupled run, declared once)
 from .coupled.settings import Resolution as _Resolution  # noqa: E402
 from .coupled.settings import WearSettings as _W  # noqa: E402
-from .coupled.settings import CONVERGENCE_WEAR_LIMIT_M, option_help, setting_default, settling_steps  # noqa: E402
+from .coupled.settings import CONVERGENCE_WEAR_LIMIT_M, few_stages_note, option_help, setting_default, settling_steps  # noqa: E402
 from .updating.settings import SMCSettings as _SMCSettings  # noqa: E402  (the defaults of an update)
 
 _SMC = _SMCSettings()
@@ -493,6 +493,10 @@ def simulate(
     check_stable_steps(stage, steps_per_period, "--steps", speed_rpm=slowest)
     settings = _resolution(_W(cycle_limit=cycle_limit, wear_limit_m=wear_limit_m), locals())
     check_stable_steps(stage, settling_steps(settings), "--settle-steps", speed_rpm=slowest)
+    note = few_stages_note({"--wear-limit": wear_limit_m}, settings.lubricated_max_increment_m if stage.lubricated
+                           else settings.max_increment_m, stage.lubricated)
+    if note:  # a short life in stages is not converged at the defaults: say so, and run
+        warnings.warn(note, InputWarning, stacklevel=2)
     timings: dict = {}
     with Progress(TextColumn("{task.description}"), BarColumn(), TextColumn("{task.fields[cyc]}"),
                   TimeElapsedColumn(), console=Console(stderr=True), transient=True) as bar:

@@ -17,7 +17,7 @@ from typer.testing import CliRunner
 
 from taichi_wear.cli import app
 
-from .test_campaign import SALTELLI, SMALL
+from .test_campaign import FEW_STAGES_NOTE, SALTELLI, SMALL
 from .test_updating import OBS, PRIOR, small_prior
 
 runner = CliRunner()
@@ -32,7 +32,7 @@ PYDANTIC_PHRASES = ("Input should", "Input tag", "discriminator", "after validat
 def one_line(r) -> str:
     """The one ``error:`` line of a refused command (exit code 2), with no traceback."""
     assert r.exit_code == 2, r.output
-    lines = [ln for ln in r.output.strip().splitlines() if ln.strip()]
+    lines = [ln for ln in r.output.strip().splitlines() if ln.strip() and FEW_STAGES_NOTE not in ln]
     assert len(lines) == 1 and lines[0].startswith("error: "), r.output
     assert "Traceback" not in r.output
     return lines[0]
@@ -318,7 +318,7 @@ def test_campaign_overwrite_of_a_prior_being_read_is_refused(prior_copy, tmp_pat
     assert r.exit_code == 0, r.output
     r = runner.invoke(app, ["analyze", str(posterior), "--no-plots"])
     assert r.exit_code == 0, r.output
-    warned = [ln for ln in r.stderr.splitlines() if ln.startswith("warning: ")]
+    warned = [ln for ln in r.stderr.splitlines() if ln.startswith("warning: ") and FEW_STAGES_NOTE not in ln]
     assert len(warned) == 1 and str(prior_copy) in warned[0] and "was replaced" in warned[0], r.stderr
     assert "was replaced" in (posterior / "analysis.md").read_text()
     # the prior unchanged: analyze of the same posterior says nothing of it (the check can be passed)
@@ -401,6 +401,31 @@ def test_duplicate_observations_are_refused_naming_both(prior, tmp_path):
                    "as observation.1 does")
 
 
+def test_a_wear_limit_reached_in_few_stages_is_noted_and_run(tmp_path):
+    """A life reached in fewer stage increments than the convergence study's (8 um in 5.3 dry
+    stages of 1.5 um) is not converged at the defaults (docs/model.md section 10): the campaign
+    says so in one warning line naming the limit and the command that checks it, and runs; the
+    default campaign's own limit gives no such note."""
+    import tomllib
+
+    from taichi_wear.campaign.plan import check_campaign
+    from taichi_wear.campaign.spec import parse_spec
+    from taichi_wear.errors import InputWarning
+
+    default = (Path(__file__).parent.parent / "campaigns" / "table3.toml").read_text()
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", InputWarning)
+        check_campaign(parse_spec(tomllib.loads(default)))  # 8 um in 1.5 um stages: no note
+    short = default.replace("wear_limit_m = 8e-6", "wear_limit_m = 3e-6")
+    with pytest.warns(InputWarning, match=r"life\.wear_limit_m = 3e-06 m is reached in about 2\.0 stage increments "
+                                          r"of 1\.5e-06 m.*converge --wear-limit 3e-06"):
+        check_campaign(parse_spec(tomllib.loads(short)))
+    # the sun's own limit, the least of those given, is the one named
+    sun = short.replace("wear_limit_m = 3e-6", "wear_limit_m = 8e-6\nwear_limit_sun_m = 4e-6")
+    with pytest.warns(InputWarning, match=r"life\.wear_limit_sun_m = 4e-06 m"):
+        check_campaign(parse_spec(tomllib.loads(sun)))
+
+
 def test_a_per_sample_pin_input_warns_that_it_replaces_the_gear_sets(tmp_path):
     """The gear-set file gives planet 0 a pin error and the spec samples it: one warning line
     names both.  (The campaign is stopped after its checks by an existing folder of its name,
@@ -413,7 +438,7 @@ def test_a_per_sample_pin_input_warns_that_it_replaces_the_gear_sets(tmp_path):
     (tmp_path / "out" / "small").mkdir(parents=True)
     (tmp_path / "out" / "small" / "keep.txt").write_text("x")
     r = runner.invoke(app, ["campaign", str(spec), "--out", str(tmp_path / "out")])
-    lines = [ln for ln in r.stderr.splitlines() if ln.strip()]
+    lines = [ln for ln in r.stderr.splitlines() if ln.strip() and FEW_STAGES_NOTE not in ln]
     assert r.exit_code == 2 and len(lines) == 2 and lines[1].startswith("error: "), r.stderr
     assert lines[0] == (f"warning: inputs.pin_tangential_p0_m replaces gear-set file {gs}: "
                         "errors.pin_tangential_m[0] = 2.5e-05 m (planet 0) in every sample")

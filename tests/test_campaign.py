@@ -390,8 +390,13 @@ def test_design_distributions(sampling):
     assert d["sun_only"].tolist()[:4] == [0, 1, 0, 1]
 
 
+# the note of a life reached in few stages (campaign.plan.check_campaign), which the coarse test specs
+# (2 um limits in 1 um stages) all get: the tests that count a command's lines leave it out
+FEW_STAGES_NOTE = "stage increments of"
+
+
 def one_error_line(output: str) -> str:
-    lines = [ln for ln in output.strip().splitlines() if ln.strip()]
+    lines = [ln for ln in output.strip().splitlines() if ln.strip() and FEW_STAGES_NOTE not in ln]
     assert len(lines) == 1 and lines[0].startswith("error: "), output
     assert "Traceback" not in output
     return lines[0]

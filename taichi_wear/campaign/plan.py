@@ -99,7 +99,7 @@ def check_campaign(spec: CampaignSpec):
     has a relief to scale, RK4 is stable at the
     slowest operating point, and every value the distributions draw lies in its input's
     physical range.  Returns the stage."""
-    from ..coupled.settings import settling_steps
+    from ..coupled.settings import few_stages_note, settling_steps
     from ..dynamics.simulate import check_stable_steps
 
     from ..stage import PIN_INPUT
@@ -133,6 +133,13 @@ def check_campaign(spec: CampaignSpec):
     check_stable_steps(stage, settling_steps(sim), "simulation.settle_steps_per_period", speed_rpm=slowest)
     check_drawn_values(spec)
     _check_run_settings(spec)
+    life, sim = spec.life, spec.simulation
+    limits = {f"life.{k}": getattr(life, k) for k in ("wear_limit_m", "wear_limit_sun_m", "wear_limit_planet_m",
+                                                    "wear_limit_ring_m")}
+    note = few_stages_note(limits, sim.lubricated_max_increment_m if stage.lubricated else sim.max_increment_m,
+                           stage.lubricated)
+    if note:  # a short life in stages is not converged at the defaults: say so, and run
+        warnings.warn(note, InputWarning, stacklevel=2)
     return stage
 
 

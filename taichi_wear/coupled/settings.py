@@ -50,6 +50,9 @@ SETTLE_STEPS_PER_PERIOD = 256
 # limit is reached in fewer stages (3 um: 2.8 % at 1.5 um, 0.47 % with 1 um AB2), so a spec with another
 # limit runs `taichi-wear converge --wear-limit L` for its own stage
 MAX_INCREMENT_M = 1.5e-6
+# ... and of a lubricated gear set, with the same update: 0.5 um move life by < 0.1 % at lambda 0.25-2 (1 um by up
+# to 0.25 %; docs/model.md section 14)
+LUBRICATED_MAX_INCREMENT_M = 5e-7
 # the wear limit of the convergence study (coupled/convergence.py, `taichi-wear converge --wear-limit`): the
 # default campaign's
 CONVERGENCE_WEAR_LIMIT_M = 8e-6
@@ -81,7 +84,8 @@ class Resolution:
     # in oil the wear rate follows the film, which the wear changes: 1 um stages move life by 0.15-0.46 %
     # when halved at lambda_min 0.25-2, 0.5 um by < 0.1 % (docs/model.md section 14)
     lubricated_max_increment_m: _ranged("lubricated_max_increment_m") = Field(
-        5e-7, description="Stage length of a lubricated gear set ([lubricant]): largest wear increment per stage [m].")
+        LUBRICATED_MAX_INCREMENT_M,
+        description="Stage length of a lubricated gear set ([lubricant]): largest wear increment per stage [m].")
     n_profile: _ranged("n_profile", int) = Field(
         801, description="Grid points per flank (spacing 12 um, a twelfth of the Hertz half-width).")
     first_settle_periods: _ranged("first_settle_periods", int) = Field(
@@ -128,6 +132,26 @@ class LifeCriteria:
         """Wear limits per flank (sun, planet sun side, planet ring side, ring) [m], None: none."""
         return (self.wear_limit_sun_m, self.wear_limit_planet_m, self.wear_limit_planet_m, self.wear_limit_ring_m)
 
+
+
+def few_stages_note(limits_m: dict, increment_m: float, lubricated: bool) -> str | None:
+    """A one-line note when the least of the wear limits ``limits_m`` ({key: limit [m] or None}) is reached
+    in fewer stage increments ``increment_m`` [m] than the convergence study's limit is at the
+    default stage of the set's regime (8 um in 5.3 dry stages of 1.5 um, in 16 oil stages of 0.5 um):
+    the defaults are converged there, and a shorter life in stages is not (docs/model.md section 10:
+    at 3 um the dry default moves life by 2.8 %); the note names that limit's key."""
+    given = {k: x for k, x in limits_m.items() if x is not None}
+    if not given:
+        return None
+    key = min(given, key=given.get)
+    limit = given[key]
+    studied = CONVERGENCE_WEAR_LIMIT_M / (LUBRICATED_MAX_INCREMENT_M if lubricated else MAX_INCREMENT_M)
+    n = limit / increment_m
+    if n >= studied * (1.0 - 1e-9):
+        return None
+    return (f"{key} = {limit:g} m is reached in about {n:.1f} stage increments of {increment_m:g} m, fewer than the "
+            f"{studied:.1f} at which the defaults are converged (docs/model.md section 10): check the stage with "
+            f"taichi-wear converge --wear-limit {limit:g}")
 
 
 @dataclass(frozen=True, config=_CONFIG)

@@ -27,10 +27,13 @@ stages) to keep 2 x 32 updates within minutes on two cores.
 from __future__ import annotations
 
 import json
+import warnings
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+from ..errors import InputWarning
 
 PRIOR_SPEC = """
 name = "{name}"
@@ -73,8 +76,12 @@ def _campaign(text: str, out: Path, arch: str):
 
     spec = parse_spec(tomllib.loads(text))
     if not (out / spec.name / "manifest.json").is_file():
-        with open_campaign(spec, text, out, resume=True) as c:
-            c.execute(arch)
+        with warnings.catch_warnings():
+            # the twins run a coarse resolution on purpose (81 points, 2 um stages: the study compares
+            # posteriors with their own truths, all at that resolution), so the few-stages note is expected
+            warnings.filterwarnings("ignore", message=".*stage increments", category=InputWarning)
+            with open_campaign(spec, text, out, resume=True) as c:
+                c.execute(arch)
     return out / spec.name
 
 
