@@ -410,7 +410,8 @@ def bench(
 from .coupled.settings import RANGES as _SETTING_RANGES  # noqa: E402  (the settings of a coupled run, declared once)
 from .coupled.settings import Resolution as _Resolution  # noqa: E402
 from .coupled.settings import WearSettings as _W  # noqa: E402
-from .coupled.settings import CONVERGENCE_WEAR_LIMIT_M, few_stages_note, option_help, setting_default, settling_steps  # noqa: E402
+from .coupled.settings import CONVERGENCE_WEAR_LIMIT_M, few_stages_note  # noqa: E402
+from .coupled.settings import option_help, setting_default, settling_steps  # noqa: E402
 from .updating.settings import SMCSettings as _SMCSettings  # noqa: E402  (the defaults of an update)
 
 _SMC = _SMCSettings()

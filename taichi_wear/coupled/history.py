@@ -17,8 +17,9 @@ through :meth:`StageHistory.at`: **a recorded quantity at time t is the linear i
 the time axis asked for (cycles or lambda), of its values at the sample's own stage starts
 around t; NaN past the last stage start.**  For the wear columns this is exact where the
 worn-most point stays put within a stage (each point wears linearly across a stage: every stage
-update, relax, AB2 or Euler, applies one mean rate, docs/model.md section 6); where it moves, the interpolated maximum is an upper bound
-of the maximum of the interpolated profile, by at most the stage's wear increment.  The dynamic
+update, relax, AB2 or Euler, applies one mean rate, docs/model.md section 6); where it moves,
+the interpolated maximum is an upper bound of the maximum of the interpolated profile, by at
+most the stage's wear increment.  The dynamic
 statistics are known at stage starts only, and their interpolation is second order in the
 stage length.  Because lambda = k N row by row, reading in cycles at N and in lambda at k N
 give the same number to rounding (tested to 1e-12).

@@ -356,22 +356,22 @@ def run_coupled(stage: Stage, inputs: SampleInputs | None = None, settings: Wear
         dL = np.minimum(dL, end - lam)
         for cut in cuts:  # land exactly on the next milestone
             dL = np.where(lam < cut * (1 - 1e-12), np.minimum(dL, cut - lam), dL)
-        ab2 = st.stage_update != "euler" and prev_rate is not None
+        extrapolate = st.stage_update != "euler" and prev_rate is not None  # relax, ab2: from the last stage
 
         def mean_rate(length):  # the stage's mean rate over ``length`` [lam]
-            if not ab2:
+            if not extrapolate:
                 return rate
             if st.stage_update == "relax":
                 return relaxed_stage_rate(rate, prev_rate, length, dL_prev, prev_step)
             return stage_rate(rate, prev_rate, length, dL_prev)
 
         r_stage = mean_rate(dL)
-        for _ in range(2 if ab2 else 1):  # the stage rate depends on the stage length: one fixed-point pass
+        for _ in range(2 if extrapolate else 1):  # the stage rate depends on the stage length: one fixed-point pass
             with np.errstate(divide="ignore", invalid="ignore"):
                 to_lim = np.where(r_stage > 0, (limits[None, None, :, None] - wear) / r_stage, np.inf)  # [B, P, 4, n]
             to_flank = to_lim.min(-1).reshape(B, -1)  # [B, P x 4], planet-major
             to_limit = to_flank.min(-1)
-            if ab2:
+            if extrapolate:
                 r_stage = mean_rate(np.minimum(dL, to_limit))
         hit = active & (to_limit <= dL)
         first = np.argmin(to_flank, axis=-1)
