@@ -44,14 +44,15 @@ COUPLED_STEPS_PER_PERIOD = 512
 # against 512 (128 by up to 0.094 %), at half the cost of a settling period (docs/model.md section 10)
 SETTLE_STEPS_PER_PERIOD = 256
 # the stage length of the dry law with the relaxed stage update: to the default campaign's 8 um wear limit,
-# 1.5 um stages move life by <= 0.087 % against
-# 0.75 um and lie within 0.089 % of the reference, in 8 stages against the 11 of 1 um AB2 stages (docs/model.md
-# section 10); 2 um moved life by 0.33 % (AB2: 2.2 %, oscillating).  Converged at that limit only: a shorter
-# limit is reached in fewer stages (3 um: 2.8 % at 1.5 um, 0.47 % with 1 um AB2), so a spec with another
-# limit runs `taichi-wear converge --wear-limit L` for its own stage
+# 1.5 um stages move life by <= 0.087 % against 0.75 um and lie within 0.089 % of the reference, in 8 stages
+# against the 11 of 1 um AB2 stages (docs/model.md section 10); 2 um moved life by 0.33 % (AB2: 2.2 %,
+# oscillating).  Converged at that limit only: a shorter limit is reached in fewer stages (3 um: 2.8 % at
+# 1.5 um, 0.47 % with 1 um AB2), so a spec with another limit runs `taichi-wear converge --wear-limit L`
+# for its own stage (few_stages_note says so)
 MAX_INCREMENT_M = 1.5e-6
-# ... and of a lubricated gear set, with the same update: 0.5 um move life by < 0.1 % at lambda 0.25-2 (1 um by up
-# to 0.25 %; docs/model.md section 14)
+# ... and of a lubricated gear set, with the same update: in oil the wear rate follows the film, which the wear
+# changes; 0.5 um stages move life by < 0.1 % when halved at lambda_min 0.25-2, 1 um by up to 0.25 %
+# (docs/model.md section 14)
 LUBRICATED_MAX_INCREMENT_M = 5e-7
 # the wear limit of the convergence study (coupled/convergence.py, `taichi-wear converge --wear-limit`): the
 # default campaign's
@@ -81,8 +82,6 @@ class Resolution:
         "improved", description="improved (paper Eq. 22), classic (peak pressure) or integral (k p |v| dt).")
     max_increment_m: _ranged("max_increment_m") = Field(
         MAX_INCREMENT_M, description="Stage length: largest wear increment of any flank point per stage [m].")
-    # in oil the wear rate follows the film, which the wear changes: 1 um stages move life by 0.15-0.46 %
-    # when halved at lambda_min 0.25-2, 0.5 um by < 0.1 % (docs/model.md section 14)
     lubricated_max_increment_m: _ranged("lubricated_max_increment_m") = Field(
         LUBRICATED_MAX_INCREMENT_M,
         description="Stage length of a lubricated gear set ([lubricant]): largest wear increment per stage [m].")
